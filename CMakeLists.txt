@@ -1,0 +1,93 @@
+cmake_minimum_required(VERSION 3.18)
+project(maskle VERSION 0.1.0 LANGUAGES CXX)
+
+set(MASKLE_TOP_LEVEL OFF)
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(MASKLE_TOP_LEVEL ON)
+endif()
+option(MASKLE_BUILD_TESTS "Build the tests" ${MASKLE_TOP_LEVEL})
+option(MASKLE_BUILD_BENCH "Build the Google Benchmark stage benchmarks" ${MASKLE_TOP_LEVEL})
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(TinyGLTF REQUIRED)
+find_package(glm REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(CGAL 5.5 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(Threads REQUIRED)
+
+# ---- the core library -------------------------------------------------------------------------
+add_library(maskle_core STATIC
+  src/error.cpp
+  src/file_util.cpp
+  src/mesh.cpp
+  src/markers.cpp
+  src/maskle_asset.cpp
+  src/gltf_io.cpp
+  src/raycast.cpp
+  src/spatial.cpp
+  src/placement.cpp
+  src/shrink.cpp
+  src/register.cpp
+  src/bones.cpp
+  src/transfer.cpp
+  src/smooth.cpp
+  src/envelope.cpp
+  src/skin_weights.cpp
+  src/fit.cpp
+  src/compare.cpp
+  src/bake.cpp
+)
+add_library(maskle::core ALIAS maskle_core)
+target_compile_features(maskle_core PUBLIC cxx_std_17)
+target_include_directories(maskle_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(maskle_core
+  PUBLIC glm::glm
+  PRIVATE TinyGLTF::TinyGLTF embree CGAL::CGAL nlohmann_json::nlohmann_json Eigen3::Eigen TBB::tbb Threads::Threads)
+target_compile_definitions(maskle_core PUBLIC GLM_FORCE_XYZW_ONLY PRIVATE MASKLE_VERSION="${PROJECT_VERSION}")
+set_target_properties(maskle_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(maskle_core PRIVATE -Wall -Wextra -Wno-deprecated-copy -Wno-unused-parameter)
+endif()
+
+# ---- the command-line tool --------------------------------------------------------------------
+add_executable(maskle
+  src/cli/main.cpp
+  src/cli/cmd_fit.cpp
+  src/cli/cmd_compare.cpp
+  src/cli/cmd_bake.cpp
+)
+target_link_libraries(maskle PRIVATE maskle::core CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(maskle PRIVATE MASKLE_VERSION="${PROJECT_VERSION}"
+  MASKLE_SOURCE_MASKLES="${CMAKE_CURRENT_SOURCE_DIR}/maskles")
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(maskle PRIVATE -Wall -Wextra)
+endif()
+# The default Maskle is found next to the binary: copy the bundled assets there.
+add_custom_command(TARGET maskle POST_BUILD
+  COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/maskles $<TARGET_FILE_DIR:maskle>/maskles)
+
+# The generator of the paper-style 90-vertex Maskle (maskles/paper.glb).
+add_executable(maskle-make-paper maskles/generator/make_paper_maskle.cpp)
+target_link_libraries(maskle-make-paper PRIVATE maskle::core)
+
+include(GNUInstallDirs)
+install(TARGETS maskle RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY maskles/ DESTINATION ${CMAKE_INSTALL_DATADIR}/maskle/maskles FILES_MATCHING PATTERN "*.glb" PATTERN "*.md")
+
+if(MASKLE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MASKLE_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  endif()
+endif()

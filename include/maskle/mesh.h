@@ -1,0 +1,50 @@
+// Plain triangle meshes and the mesh utilities every stage shares: normals, welding, adjacency.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+namespace maskle {
+
+struct TriMesh {
+  std::vector<glm::vec3> positions;   // #V
+  std::vector<glm::uvec3> triangles;  // #F, indices into positions, counter-clockwise = front
+  std::vector<glm::vec3> normals;     // #V unit vertex normals, or empty
+};
+
+// Area-weighted smooth vertex normals (unit; zero for isolated vertices).
+std::vector<glm::vec3> vertex_normals(const std::vector<glm::vec3>& positions,
+                                      const std::vector<glm::uvec3>& triangles);
+
+// Welding by exact position: rep[v] is the welded id of vertex v (0..count-1), the first vertex of
+// each position gets the smallest id, ids follow first-occurrence order (deterministic).
+struct Weld {
+  std::vector<uint32_t> rep;  // #V -> welded id
+  uint32_t count = 0;         // number of welded vertices
+};
+Weld weld_by_position(const std::vector<glm::vec3>& positions);
+
+// The welded mesh: positions of the first vertex of each id, triangles re-indexed, degenerate
+// (collapsed) triangles dropped. Normals are recomputed on the welded mesh.
+TriMesh welded_mesh(const TriMesh& mesh, const Weld& weld);
+
+// Vertex adjacency in compressed rows: neighbours of v are
+// neighbours[offsets[v] .. offsets[v+1]), sorted ascending, no duplicates, no v itself.
+struct Adjacency {
+  std::vector<uint32_t> offsets;     // #V + 1
+  std::vector<uint32_t> neighbours;  // sum of degrees
+  uint32_t degree(uint32_t v) const { return offsets[v + 1] - offsets[v]; }
+};
+Adjacency vertex_adjacency(uint32_t vertex_count, const std::vector<glm::uvec3>& triangles);
+// Adjacency from polygon faces (triangles and quads): quad diagonals are not edges.
+Adjacency polygon_adjacency(uint32_t vertex_count, const std::vector<std::vector<uint32_t>>& faces);
+
+// Axis-aligned bounds and the bounding-box diagonal (0 for an empty set).
+struct Bounds {
+  glm::vec3 min{0.0f}, max{0.0f};
+  float diagonal() const;
+};
+Bounds bounds_of(const std::vector<glm::vec3>& positions);
+
+}  // namespace maskle

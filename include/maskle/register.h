@@ -1,0 +1,39 @@
+// Non-rigid final fit of the placed Maskle to the face (the default method; an extension of the
+// active surface of paper 3.2.2 where the constant tongue force is replaced by the pull toward the
+// closest face point with a compatible normal, and the markers pin their landmarks).
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "maskle/maskle_asset.h"
+#include "maskle/markers.h"
+#include "maskle/mesh.h"
+
+namespace maskle {
+
+class TriangleTree;
+
+struct RegisterOptions {
+  int iterations = 8;             // closest-point / smooth-displacement rounds
+  float stiffness = 1.0f;         // Laplacian regularisation of the displacement field, first round
+  float stiffness_decay = 0.5f;   // multiplied each round
+  float max_distance = 0.15f;     // closest points farther than this (face-size units) are ignored
+  float min_normal_dot = 0.5f;    // closest points whose normal disagrees more are ignored
+  float marker_weight = 100.0f;   // weight of the landmark = marker constraints
+};
+
+struct RegisterStats {
+  int iterations = 0;
+  uint32_t matched = 0;            // mask vertices matched in the last round
+  float mean_distance_before = 0;  // mean |closest point - vertex| before / after, face-size units
+  float mean_distance_after = 0;
+};
+
+// positions: the placed mask (in/out), in world space. face: the welded face mesh with normals.
+RegisterStats register_maskle(std::vector<glm::vec3>& positions, const Maskle& maskle,
+                              const MarkerPoints& face_markers, const TriMesh& face,
+                              const TriangleTree& face_tree, float size, const RegisterOptions& options = {});
+
+}  // namespace maskle

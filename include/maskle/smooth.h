@@ -1,0 +1,21 @@
+// Weight smoothing over the face mesh's edges (paper 3.3, last step).
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "maskle/mesh.h"
+
+namespace maskle {
+
+struct SmoothOptions {
+  int iterations = 2;      // 0 = no smoothing
+  float strength = 0.5f;   // move this fraction toward the neighbour average per iteration
+};
+
+// weights: #V x joint_count, in/out. Rows stay non-negative and sum to one; rows that are
+// entirely root (joint 0) and have only root neighbours do not change. Parallel and deterministic
+// (Jacobi iterations: results do not depend on the thread count).
+void smooth_weights(std::vector<float>& weights, uint32_t joint_count, const Adjacency& adjacency,
+                    const SmoothOptions& options = {});
+
+}  // namespace maskle

@@ -1,0 +1,38 @@
+// Shared pieces of the maskle subcommands: the default Maskle's location, progress, reports.
+#pragma once
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "maskle/fit.h"
+
+namespace maskle::cli {
+
+// Registers each subcommand; `run` is called after parsing when that subcommand was chosen.
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int()> run;
+};
+Command add_fit(CLI::App& root);
+Command add_compare(CLI::App& root);
+Command add_bake(CLI::App& root);
+
+// The bundled default Maskle: $MASKLE_MASKLES/default.glb, then maskles/ next to the executable,
+// then ../share/maskle/maskles/ (installed), then the source tree. Throws Error(input) if none.
+std::string default_maskle_path(const std::string& file = "default.glb");
+
+// A progress line on stderr when it is a terminal (overwritten in place); nothing otherwise.
+Progress terminal_progress(bool enabled);
+
+// Stage report lines for -v ("stage: k=v, k=v (0.123 s)") and their JSON form for --report.
+void print_stages(const std::vector<StageReport>& stages);
+nlohmann::ordered_json stages_json(const std::vector<StageReport>& stages);
+
+// Writes JSON to a file atomically (Error(output) on failure).
+void write_json(const std::string& path, const nlohmann::ordered_json& doc);
+
+extern std::string program_path;  // argv[0], to find the default Maskle next to the binary
+
+}  // namespace maskle::cli

@@ -1,0 +1,77 @@
+// maskle compare: a result's weights against a gold-standard rig (the paper's Table 1 measure).
+#include <cstdio>
+
+#include "cli.h"
+#include "maskle/compare.h"
+#include "maskle/error.h"
+#include "maskle/gltf_io.h"
+
+namespace maskle::cli {
+
+namespace {
+
+struct CompareArgs {
+  std::string gold, result;
+  double max_mean = -1.0;
+  bool json = false;
+};
+
+nlohmann::ordered_json to_json(const CompareResult& r) {
+  nlohmann::ordered_json j;
+  j["case_mean"] = r.mean_percent;
+  nlohmann::ordered_json b = nlohmann::ordered_json::object();
+  for (const BoneScore& s : r.bones) b[s.name] = s.mean_percent;
+  j["per_bone"] = b;
+  j["rest"] = r.rest_percent;
+  j["max_abs_diff"] = r.max_abs;
+  j["worst_vertex"] = r.worst_vertex;
+  j["dominant_agreement"] = r.dominant_agreement;
+  j["scored_vertices"] = r.scored;
+  j["n_vertices"] = r.vertices;
+  j["missing_joints"] = r.missing_joints;
+  return j;
+}
+
+int run_compare(const CompareArgs& a) {
+  SkinnedMesh gold = load_skinned(a.gold);
+  SkinnedMesh result = load_skinned(a.result, uint32_t(gold.mesh.positions.size()));
+  CompareResult r = compare_skins(gold, result, a.gold, a.result);
+  if (a.json) {
+    nlohmann::ordered_json j = to_json(r);
+    j["gold"] = a.gold;
+    j["result"] = a.result;
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("%-16s %8s %8s\n", "bone", "mean %", "max");
+    for (const BoneScore& s : r.bones) std::printf("%-16s %8.2f %8.3f\n", s.name.c_str(), s.mean_percent, s.max_abs);
+    std::printf("%-16s %8.2f\n", "rest", r.rest_percent);
+    std::printf("facial mean %.2f%% | worst vertex %u (%.3f) | dominant agreement %.1f%% | scored %u of %u vertices\n",
+                r.mean_percent, r.worst_vertex, r.max_abs, 100.0 * r.dominant_agreement, r.scored, r.vertices);
+  }
+  if (!r.missing_joints.empty()) {
+    std::string list;
+    for (const std::string& m : r.missing_joints) list += (list.empty() ? "" : ", ") + m;
+    std::fprintf(stderr, "maskle: error: %s: skins: no joint named %s (scored as zero weight)\n", a.result.c_str(), list.c_str());
+    return int(ExitCode::input);
+  }
+  if (a.max_mean >= 0.0 && r.mean_percent > a.max_mean) {
+    std::fprintf(stderr, "maskle: gate: %s: facial mean %.2f%% exceeds --max-mean %.2f%%\n", a.result.c_str(),
+                 r.mean_percent, a.max_mean);
+    return int(ExitCode::gate);
+  }
+  return 0;
+}
+
+}  // namespace
+
+Command add_compare(CLI::App& root) {
+  auto args = std::make_shared<CompareArgs>();
+  CLI::App* c = root.add_subcommand("compare", "Score a rigged face against a gold-standard rig (mean weight error per bone)");
+  c->add_option("--gold", args->gold, "Gold-standard rigged face (.glb/.gltf)")->required();
+  c->add_option("--result", args->result, "Rigged result to score (same vertices, same order)")->required();
+  c->add_option("--max-mean", args->max_mean, "Fail with exit code 5 when the facial mean exceeds PCT")->check(CLI::Range(0.0, 100.0));
+  c->add_flag("--json", args->json, "Print the scores as JSON");
+  return {c, [args]() { return run_compare(*args); }};
+}
+
+}  // namespace maskle::cli

@@ -1,0 +1,174 @@
+// maskle fit: the whole pipeline on one face.
+#include <chrono>
+#include <cstdio>
+
+#include "cli.h"
+#include "maskle/error.h"
+#include "maskle/file_util.h"
+#include "maskle/gltf_io.h"
+#include "maskle/markers.h"
+
+namespace maskle::cli {
+
+namespace {
+
+struct FitArgs {
+  std::string input, markers, output, maskle, mesh, report, method = "maskle", transfer = "rays";
+  int smooth = -1;
+  int max_iterations = -1;
+  int threads = 0;
+  int reg_iterations = -1;
+  float reg_stiffness = -1.0f, reg_decay = -1.0f, reg_normal = -2.0f;
+  bool verbose = false;
+  bool quiet = false;
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+int run_fit(const FitArgs& a) {
+  auto threads = limit_threads(a.threads);
+  if (same_file(a.input, a.output))
+    throw Error(ExitCode::usage, a.output, "--output", "the output path is the input; choose another file");
+  if (same_file(a.markers, a.output) || (!a.maskle.empty() && same_file(a.maskle, a.output)))
+    throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs; choose another file");
+  FitOptions options = fit_options_for(a.method == "paper" ? Method::paper : Method::maskle);
+  options.transfer = a.transfer == "envelope" ? TransferKind::envelope : TransferKind::rays;
+  if (a.smooth >= 0) options.smooth.iterations = a.smooth;
+  if (a.max_iterations >= 0) options.shrink.max_iterations = a.max_iterations;
+  if (a.reg_iterations >= 0) options.registration.iterations = a.reg_iterations;
+  if (a.reg_stiffness >= 0.0f) options.registration.stiffness = a.reg_stiffness;
+  if (a.reg_decay >= 0.0f) options.registration.stiffness_decay = a.reg_decay;
+  if (a.reg_normal >= -1.0f) options.registration.min_normal_dot = a.reg_normal;
+  const std::string maskle_path = a.maskle.empty() ? default_maskle_path() : a.maskle;
+
+  std::vector<StageReport> stages;
+  auto t0 = std::chrono::steady_clock::now();
+  Progress progress = terminal_progress(!a.quiet && !a.verbose);
+  if (progress) progress("load", 0.0);
+  FaceLoadOptions lo;
+  lo.mesh_name = a.mesh;
+  FaceScene face = load_face(a.input, lo);
+  MarkerIndices markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
+  Maskle maskle = load_maskle(maskle_path);
+  {
+    StageReport r;
+    r.name = "load";
+    r.seconds = seconds_since(t0);
+    r.counts = {{"vertices", double(face.mesh.positions.size())},
+                {"triangles", double(face.mesh.triangles.size())},
+                {"normals_from_file", face.normals_from_file ? 1.0 : 0.0},
+                {"maskle_vertices", double(maskle.vertex_count())},
+                {"maskle_triangles", double(maskle.triangles.size())},
+                {"joints", double(maskle.joint_count())}};
+    stages.push_back(r);
+  }
+  if (a.verbose) {
+    std::fprintf(stderr, "maskle fit: input %s (mesh '%s', node %d), markers %s, maskle %s\n", a.input.c_str(),
+                 face.mesh_name.c_str(), face.node, a.markers.c_str(), maskle_path.c_str());
+    std::fprintf(stderr,
+                 "settings: method=%s transfer=%s interpolation=%s shrink a=%g b=%g max_iterations=%d "
+                 "registration iterations=%d smoothing iterations=%d strength=%g threads=%s\n",
+                 a.method.c_str(), a.transfer.c_str(),
+                 options.transfer_options.interpolation == Interpolation::shepard ? "shepard" : "barycentric",
+                 options.shrink.a, options.shrink.b, options.shrink.max_iterations, options.registration.iterations,
+                 options.smooth.iterations, options.smooth.strength,
+                 a.threads > 0 ? std::to_string(a.threads).c_str() : "all");
+  }
+  for (const std::string& w : face.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
+
+  FitResult result = fit_face(face, markers, maskle, options, progress);
+  stages.insert(stages.end(), result.stages.begin(), result.stages.end());
+  for (const std::string& w : result.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
+
+  auto tw = std::chrono::steady_clock::now();
+  if (progress) progress("write", 0.0);
+  write_rigged_face(face, result.rig, a.output);
+  if (progress) progress("write", 1.0);
+  {
+    StageReport r;
+    r.name = "write";
+    r.seconds = seconds_since(tw);
+    r.counts = {{"vertices", double(face.mesh.positions.size())}, {"joints", double(result.rig.joint_names.size())}};
+    stages.push_back(r);
+  }
+  const double total = seconds_since(t0);
+  if (a.verbose) {
+    print_stages(stages);
+    std::fprintf(stderr, "total: %.3f s\n", total);
+  }
+  if (!a.report.empty()) {
+    nlohmann::ordered_json doc;
+    doc["maskle_version"] = MASKLE_VERSION;
+    doc["input"] = a.input;
+    doc["markers"] = a.markers;
+    doc["maskle"] = maskle_path;
+    doc["output"] = a.output;
+    nlohmann::ordered_json s;
+    s["method"] = a.method;
+    s["transfer"] = a.transfer;
+    s["interpolation"] = options.transfer_options.interpolation == Interpolation::shepard ? "shepard" : "barycentric";
+    s["shrink"] = {{"a", options.shrink.a}, {"b", options.shrink.b}, {"max_iterations", options.shrink.max_iterations}};
+    s["registration_iterations"] = options.registration.iterations;
+    s["smoothing"] = {{"iterations", options.smooth.iterations}, {"strength", options.smooth.strength}};
+    s["threads"] = a.threads;
+    doc["settings"] = s;
+    const Placement& p = result.placement;
+    nlohmann::ordered_json pl;
+    pl["scale"] = p.scale;
+    nlohmann::ordered_json rot = nlohmann::ordered_json::array();
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r < 3; ++r) rot.push_back(p.rotation[c][r]);
+    pl["rotation_column_major"] = rot;
+    pl["translation"] = {p.translation.x, p.translation.y, p.translation.z};
+    pl["tongue_direction"] = {p.tongue_direction.x, p.tongue_direction.y, p.tongue_direction.z};
+    pl["front_offset"] = p.offset;
+    pl["landmark_rms_face_units"] = p.landmark_rms;
+    pl["face_size"] = p.face_frame.size;
+    doc["placement"] = pl;
+    doc["stages"] = stages_json(stages);
+    nlohmann::ordered_json joints = nlohmann::ordered_json::array();
+    for (size_t j = 0; j < result.rig.joint_names.size(); ++j) {
+      const glm::vec3& q = result.rig.joint_positions[j];
+      joints.push_back({{"name", result.rig.joint_names[j]}, {"position", {q.x, q.y, q.z}}});
+    }
+    doc["joints"] = joints;
+    doc["warnings"] = result.warnings;
+    doc["total_seconds"] = total;
+    write_json(a.report, doc);
+  }
+  return 0;
+}
+
+}  // namespace
+
+Command add_fit(CLI::App& root) {
+  auto args = std::make_shared<FitArgs>();
+  CLI::App* c = root.add_subcommand("fit", "Rig a face: place, shrink and fit the Maskle, transfer its weights, write a skinned glTF");
+  c->add_option("-i,--input", args->input, "Face to rig (.glb or .gltf)")->required()->group("Input");
+  c->add_option("-m,--markers", args->markers, "Markers JSON: ten vertex indices (docs/formats.md)")->required()->group("Input");
+  c->add_option("--maskle", args->maskle, "Maskle (.glb/.gltf); default: the bundled maskles/default.glb")->group("Input");
+  c->add_option("--mesh", args->mesh, "Name of the face mesh; default: the largest triangle mesh")->group("Input");
+  c->add_option("-o,--output", args->output, "Rigged face (.glb, or .gltf with a .bin beside it)")->required()->group("Output");
+  c->add_option("--report", args->report, "Write the settings, placement and per-stage counts and times as JSON")->group("Output");
+  c->add_flag("-v,--verbose", args->verbose, "Print the resolved settings and one line per stage")->group("Output");
+  c->add_flag("-q,--quiet", args->quiet, "No progress line")->group("Output");
+  c->add_option("--method", args->method, "maskle (default: registration + robust transfer) or paper (the paper exactly)")
+      ->check(CLI::IsMember({"maskle", "paper"}))->group("Algorithm");
+  c->add_option("--transfer", args->transfer, "rays (Maskle weight transfer) or envelope (the baseline)")
+      ->check(CLI::IsMember({"rays", "envelope"}))->group("Algorithm");
+  c->add_option("--smooth", args->smooth, "Weight smoothing iterations (default: 1, paper: 2; 0 = none)")
+      ->check(CLI::Range(0, 1000))->group("Algorithm");
+  c->add_option("--max-iterations", args->max_iterations, "Bound of the shrinking iterations (default 2000)")
+      ->check(CLI::Range(0, 1000000))->group("Algorithm");
+  c->add_option("--reg-iterations", args->reg_iterations, "Registration rounds (default 8)")->check(CLI::Range(0, 1000))->group("Algorithm");
+  c->add_option("--reg-stiffness", args->reg_stiffness, "Registration stiffness of the first round (default 1)")->check(CLI::Range(0.0, 1e9))->group("Algorithm");
+  c->add_option("--reg-decay", args->reg_decay, "Registration stiffness factor per round (default 0.5)")->check(CLI::Range(0.0, 1.0))->group("Algorithm");
+  c->add_option("--reg-normal", args->reg_normal, "Registration: minimum normal agreement of a match (default 0.5)")->check(CLI::Range(-1.0, 1.0))->group("Algorithm");
+  c->add_option("-j,--threads", args->threads, "Worker threads (default: all cores); results do not depend on it")
+      ->check(CLI::Range(0, 4096))->group("Performance");
+  return {c, [args]() { return run_fit(*args); }};
+}
+
+}  // namespace maskle::cli

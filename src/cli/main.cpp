@@ -1,0 +1,122 @@
+// maskle: the command line. A thin layer over the core library: parse flags into options, call the
+// library, print, and map failures to the documented exit codes (docs/cli.md).
+#include <cstdio>
+#include <iostream>
+
+#include <unistd.h>
+
+#include <glm/geometric.hpp>
+
+#include "cli.h"
+#include "maskle/error.h"
+#include "maskle/file_util.h"
+
+namespace maskle::cli {
+
+std::string program_path;
+
+static bool exists(const std::string& p) { return access(p.c_str(), R_OK) == 0; }
+
+std::string default_maskle_path(const std::string& file) {
+  std::vector<std::string> candidates;
+  if (const char* env = std::getenv("MASKLE_MASKLES")) candidates.push_back(std::string(env) + "/" + file);
+  char buf[4096];
+  ssize_t n = readlink("/proc/self/exe", buf, sizeof(buf) - 1);
+  std::string exe = n > 0 ? std::string(buf, size_t(n)) : program_path;
+  std::string dir = exe.find('/') != std::string::npos ? exe.substr(0, exe.find_last_of('/')) : ".";
+  candidates.push_back(dir + "/maskles/" + file);
+  candidates.push_back(dir + "/../share/maskle/maskles/" + file);
+#ifdef MASKLE_SOURCE_MASKLES
+  candidates.push_back(std::string(MASKLE_SOURCE_MASKLES) + "/" + file);
+#endif
+  for (const std::string& c : candidates)
+    if (exists(c)) return c;
+  throw input_error(file, "", "the bundled Maskle was not found (looked in $MASKLE_MASKLES, next to the binary, "
+                              "../share/maskle/maskles); pass --maskle FILE");
+}
+
+Progress terminal_progress(bool enabled) {
+  if (!enabled || !isatty(fileno(stderr))) return {};
+  return [](const std::string& stage, double fraction) {
+    if (fraction >= 1.0)
+      std::fprintf(stderr, "\r\033[K");
+    else
+      std::fprintf(stderr, "\r\033[K%s ...", stage.c_str());
+    std::fflush(stderr);
+  };
+}
+
+void print_stages(const std::vector<StageReport>& stages) {
+  for (const StageReport& s : stages) {
+    std::string line = s.name + ":";
+    for (size_t i = 0; i < s.counts.size(); ++i) {
+      char num[64];
+      double v = s.counts[i].second;
+      if (v == double(int64_t(v)))
+        std::snprintf(num, sizeof num, "%lld", (long long)v);
+      else
+        std::snprintf(num, sizeof num, "%.4g", v);
+      line += (i ? ", " : " ") + s.counts[i].first + "=" + num;
+    }
+    char t[32];
+    std::snprintf(t, sizeof t, " (%.3f s)", s.seconds);
+    std::fprintf(stderr, "%s%s\n", line.c_str(), t);
+  }
+}
+
+nlohmann::ordered_json stages_json(const std::vector<StageReport>& stages) {
+  nlohmann::ordered_json arr = nlohmann::ordered_json::array();
+  for (const StageReport& s : stages) {
+    nlohmann::ordered_json j;
+    j["name"] = s.name;
+    j["seconds"] = s.seconds;
+    nlohmann::ordered_json c = nlohmann::ordered_json::object();
+    for (const auto& kv : s.counts) c[kv.first] = kv.second;
+    j["counts"] = c;
+    arr.push_back(j);
+  }
+  return arr;
+}
+
+void write_json(const std::string& path, const nlohmann::ordered_json& doc) {
+  write_file_atomic(path, doc.dump(2) + "\n");
+}
+
+}  // namespace maskle::cli
+
+int main(int argc, char** argv) {
+  using namespace maskle;
+  cli::program_path = argc > 0 ? argv[0] : "maskle";
+  CLI::App app{"maskle " MASKLE_VERSION ": automatic facial rigging with the Maskle (Evans et al. 2009)\n"
+               "Exit codes: 0 ok, 1 usage, 2 bad input, 3 could not fit, 4 cannot write output, 5 score gate exceeded"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", MASKLE_VERSION);
+  std::vector<cli::Command> commands = {cli::add_fit(app), cli::add_compare(app), cli::add_bake(app)};
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "maskle: error: %s\n", e.what());
+    if (argc <= 1) std::fprintf(stderr, "%s", app.help().c_str());
+    return int(ExitCode::usage);
+  }
+  try {
+    for (cli::Command& c : commands)
+      if (c.app->parsed()) return c.run();
+  } catch (const Error& e) {
+    std::fprintf(stderr, "maskle: error: %s\n", e.message().c_str());
+    return int(e.code());
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "maskle: error: out of memory\n");
+    return int(ExitCode::fit);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "maskle: error: internal: %s\n", e.what());
+    return int(ExitCode::fit);
+  }
+  return int(ExitCode::usage);
+}

@@ -1,0 +1,104 @@
+// Comparison with a gold-standard rig: the measure of Evans et al. 2009, section 4 (mean absolute
+// weight difference per bone over a scored vertex set, averaged over the seven bones), with the
+// scored set and grouping of ../shared/bench/README.md ("Scoring"): joints map by name, every
+// non-facial joint is "rest", rows are renormalised, M = vertices where gold or result has a
+// facial weight above the threshold.
+#include "maskle/compare.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/geometric.hpp>
+
+#include "maskle/error.h"
+
+namespace maskle {
+
+const std::vector<std::string>& facial_bone_names() {
+  static const std::vector<std::string> names = {"upper_lip", "lower_lip", "mouth_corner_L", "mouth_corner_R",
+                                                 "brow_L",    "brow_R",    "jaw"};
+  return names;
+}
+
+std::vector<double> grouped_weights(const SkinnedMesh& skin) {
+  const auto& facial = facial_bone_names();
+  const size_t nv = skin.mesh.positions.size();
+  const size_t nj = skin.joint_names.size();
+  std::vector<int> column(nj, 0);
+  for (size_t j = 0; j < nj; ++j) {
+    auto it = std::find(facial.begin(), facial.end(), skin.joint_names[j]);
+    column[j] = it == facial.end() ? 0 : int(it - facial.begin()) + 1;
+  }
+  std::vector<double> g(nv * 8, 0.0);
+  for (size_t v = 0; v < nv; ++v) {
+    double* row = &g[v * 8];
+    for (size_t j = 0; j < nj; ++j) row[column[j]] += skin.weights[v * nj + j];
+    double sum = 0.0;
+    for (int c = 0; c < 8; ++c) sum += row[c];
+    if (sum != 0.0)
+      for (int c = 0; c < 8; ++c) row[c] /= sum;
+  }
+  return g;
+}
+
+CompareResult compare_skins(const SkinnedMesh& gold, const SkinnedMesh& result, const std::string& gold_file,
+                            const std::string& result_file, const CompareOptions& options) {
+  const size_t nv = gold.mesh.positions.size();
+  if (result.mesh.positions.size() != nv)
+    throw input_error(result_file, "vertices",
+                      "has " + std::to_string(result.mesh.positions.size()) + " vertices, the gold rig " + gold_file +
+                          " has " + std::to_string(nv) + ": not the same mesh");
+  const float diag = bounds_of(gold.mesh.positions).diagonal();
+  for (size_t v = 0; v < nv; ++v) {
+    if (glm::length(gold.mesh.positions[v] - result.mesh.positions[v]) > 1e-3f * diag)
+      throw input_error(result_file, "vertices",
+                        "vertex " + std::to_string(v) + " is not where it is in " + gold_file +
+                            " (the vertices must be the same, in the same order)");
+  }
+  CompareResult r;
+  r.vertices = uint32_t(nv);
+  const auto& facial = facial_bone_names();
+  for (const std::string& f : facial)
+    if (std::find(result.joint_names.begin(), result.joint_names.end(), f) == result.joint_names.end())
+      r.missing_joints.push_back(f);
+  const std::vector<double> g = grouped_weights(gold), w = grouped_weights(result);
+  std::vector<double> sum(8, 0.0);
+  std::vector<double> mx(8, 0.0);
+  uint32_t agree = 0;
+  for (size_t v = 0; v < nv; ++v) {
+    const double* a = &g[v * 8];
+    const double* b = &w[v * 8];
+    bool scored = false;
+    for (int c = 1; c < 8; ++c) scored = scored || a[c] > options.threshold || b[c] > options.threshold;
+    if (!scored) continue;
+    ++r.scored;
+    double worst = 0.0;
+    for (int c = 0; c < 8; ++c) {
+      double d = std::abs(a[c] - b[c]);
+      sum[c] += d;
+      mx[c] = std::max(mx[c], d);
+      if (c > 0) worst = std::max(worst, d);
+    }
+    if (worst > r.max_abs) {
+      r.max_abs = worst;
+      r.worst_vertex = uint32_t(v);
+    }
+    if (std::max_element(a, a + 8) - a == std::max_element(b, b + 8) - b) ++agree;
+  }
+  if (r.scored == 0) throw input_error(gold_file, "weights", "no vertex has a facial weight above the threshold in either rig");
+  double total = 0.0;
+  for (int c = 1; c < 8; ++c) {
+    BoneScore s;
+    s.name = facial[c - 1];
+    s.mean_percent = 100.0 * sum[c] / r.scored;
+    s.max_abs = mx[c];
+    total += s.mean_percent;
+    r.bones.push_back(s);
+  }
+  r.mean_percent = total / 7.0;
+  r.rest_percent = 100.0 * sum[0] / r.scored;
+  r.dominant_agreement = double(agree) / r.scored;
+  return r;
+}
+
+}  // namespace maskle

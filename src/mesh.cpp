@@ -1,0 +1,135 @@
+#include "maskle/mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <unordered_map>
+
+#include <glm/geometric.hpp>
+
+namespace maskle {
+
+std::vector<glm::vec3> vertex_normals(const std::vector<glm::vec3>& positions,
+                                      const std::vector<glm::uvec3>& triangles) {
+  std::vector<glm::dvec3> acc(positions.size(), glm::dvec3(0.0));
+  for (const glm::uvec3& t : triangles) {
+    glm::dvec3 a(positions[t.x]), b(positions[t.y]), c(positions[t.z]);
+    glm::dvec3 n = glm::cross(b - a, c - a);  // |n| = 2 * area: area weighting
+    acc[t.x] += n;
+    acc[t.y] += n;
+    acc[t.z] += n;
+  }
+  std::vector<glm::vec3> normals(positions.size(), glm::vec3(0.0f));
+  for (size_t i = 0; i < acc.size(); ++i) {
+    double len = glm::length(acc[i]);
+    if (len > 0.0) normals[i] = glm::vec3(acc[i] / len);
+  }
+  return normals;
+}
+
+namespace {
+struct PositionHash {
+  size_t operator()(const glm::vec3& p) const {
+    // +0.0f and -0.0f compare equal: hash them alike.
+    auto bits = [](float f) {
+      if (f == 0.0f) f = 0.0f;
+      uint32_t u;
+      std::memcpy(&u, &f, 4);
+      return u;
+    };
+    size_t h = bits(p.x);
+    h = h * 0x9E3779B97F4A7C15ull ^ bits(p.y);
+    h = h * 0x9E3779B97F4A7C15ull ^ bits(p.z);
+    return h;
+  }
+};
+}  // namespace
+
+Weld weld_by_position(const std::vector<glm::vec3>& positions) {
+  Weld w;
+  w.rep.resize(positions.size());
+  std::unordered_map<glm::vec3, uint32_t, PositionHash> ids;
+  ids.reserve(positions.size());
+  for (size_t i = 0; i < positions.size(); ++i) {
+    auto [it, inserted] = ids.emplace(positions[i], w.count);
+    if (inserted) ++w.count;
+    w.rep[i] = it->second;
+  }
+  return w;
+}
+
+TriMesh welded_mesh(const TriMesh& mesh, const Weld& weld) {
+  TriMesh out;
+  out.positions.resize(weld.count);
+  std::vector<bool> seen(weld.count, false);
+  for (size_t i = 0; i < mesh.positions.size(); ++i) {
+    uint32_t r = weld.rep[i];
+    if (!seen[r]) {
+      seen[r] = true;
+      out.positions[r] = mesh.positions[i];
+    }
+  }
+  out.triangles.reserve(mesh.triangles.size());
+  for (const glm::uvec3& t : mesh.triangles) {
+    glm::uvec3 u(weld.rep[t.x], weld.rep[t.y], weld.rep[t.z]);
+    if (u.x == u.y || u.y == u.z || u.x == u.z) continue;
+    out.triangles.push_back(u);
+  }
+  out.normals = vertex_normals(out.positions, out.triangles);
+  return out;
+}
+
+static Adjacency adjacency_from_edges(uint32_t n, std::vector<std::pair<uint32_t, uint32_t>>& edges) {
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  Adjacency adj;
+  adj.offsets.assign(size_t(n) + 1, 0);
+  for (auto& e : edges) ++adj.offsets[e.first + 1];
+  for (uint32_t v = 0; v < n; ++v) adj.offsets[v + 1] += adj.offsets[v];
+  adj.neighbours.resize(edges.size());
+  std::vector<uint32_t> fill(adj.offsets.begin(), adj.offsets.end() - 1);
+  for (auto& e : edges) adj.neighbours[fill[e.first]++] = e.second;  // edges sorted: rows sorted
+  return adj;
+}
+
+Adjacency vertex_adjacency(uint32_t vertex_count, const std::vector<glm::uvec3>& triangles) {
+  std::vector<std::pair<uint32_t, uint32_t>> edges;
+  edges.reserve(triangles.size() * 6);
+  for (const glm::uvec3& t : triangles) {
+    for (int k = 0; k < 3; ++k) {
+      uint32_t a = t[k], b = t[(k + 1) % 3];
+      if (a == b) continue;
+      edges.emplace_back(a, b);
+      edges.emplace_back(b, a);
+    }
+  }
+  return adjacency_from_edges(vertex_count, edges);
+}
+
+Adjacency polygon_adjacency(uint32_t vertex_count, const std::vector<std::vector<uint32_t>>& faces) {
+  std::vector<std::pair<uint32_t, uint32_t>> edges;
+  for (const auto& f : faces) {
+    for (size_t k = 0; k < f.size(); ++k) {
+      uint32_t a = f[k], b = f[(k + 1) % f.size()];
+      if (a == b) continue;
+      edges.emplace_back(a, b);
+      edges.emplace_back(b, a);
+    }
+  }
+  return adjacency_from_edges(vertex_count, edges);
+}
+
+float Bounds::diagonal() const { return glm::length(max - min); }
+
+Bounds bounds_of(const std::vector<glm::vec3>& positions) {
+  Bounds b;
+  if (positions.empty()) return b;
+  b.min = b.max = positions[0];
+  for (const glm::vec3& p : positions) {
+    b.min = glm::min(b.min, p);
+    b.max = glm::max(b.max, p);
+  }
+  return b;
+}
+
+}  // namespace maskle

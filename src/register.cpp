@@ -1,0 +1,116 @@
+// Non-rigid final fit of the placed Maskle (the default method's replacement for the constant
+// tongue force of Evans et al. 2009, section 3.2.2; documented in docs/algorithms/register.md).
+//
+// The paper's active surface moves every mask vertex by a smoothing force (alpha, eq. 3) plus a
+// push along the tongue (beta), and freezes it on contact. A mask that already lies on the face
+// after placement needs the push toward the *closest face point* instead, and the smoothing as a
+// regulariser of the motion. Each round solves for a displacement field u of the mask vertices:
+//   minimise  sum_i w_i |x_i + u_i - p_i|^2  +  lambda |L u|^2
+// where p_i is the target of vertex i (round 0: only the ten landmarks, pulled to the markers,
+// giving a smooth marker-driven warp; later rounds: also the closest face point of every vertex
+// whose normal agrees and that is near enough), w_i = 1 (landmarks: marker_weight), L the
+// uniform graph Laplacian of the mask's edges, lambda decreasing each round (stiff first, then
+// follow the face). Sparse Cholesky (Eigen SimplicialLDLT), three right-hand sides.
+#include "maskle/register.h"
+
+#include <cmath>
+#include <cstdlib>
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <glm/geometric.hpp>
+
+#include "maskle/error.h"
+#include "maskle/spatial.h"
+
+namespace maskle {
+
+using SpMat = Eigen::SparseMatrix<double>;
+
+static SpMat graph_laplacian(const Adjacency& adj) {
+  const int n = int(adj.offsets.size()) - 1;
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(adj.neighbours.size() + n);
+  for (int i = 0; i < n; ++i) {
+    uint32_t deg = adj.degree(uint32_t(i));
+    if (deg == 0) continue;
+    trip.emplace_back(i, i, 1.0);
+    for (uint32_t k = adj.offsets[i]; k < adj.offsets[i + 1]; ++k)
+      trip.emplace_back(i, int(adj.neighbours[k]), -1.0 / deg);
+  }
+  SpMat L(n, n);
+  L.setFromTriplets(trip.begin(), trip.end());
+  return L;
+}
+
+RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, const MarkerPoints& face_markers,
+                              const TriMesh& face, const TriangleTree& face_tree, float size,
+                              const RegisterOptions& options) {
+  RegisterStats stats;
+  const int n = int(x.size());
+  if (n == 0) return stats;
+  const Adjacency adj = polygon_adjacency(uint32_t(n), maskle.faces);
+  const SpMat L = graph_laplacian(adj);
+  const SpMat LtL = SpMat(L.transpose()) * L;
+  const float max_dist = options.max_distance * size;
+
+  std::vector<glm::vec3> face_tri_normal(face.triangles.size());
+  for (size_t t = 0; t < face.triangles.size(); ++t) {
+    const glm::uvec3& f = face.triangles[t];
+    glm::vec3 nrm = glm::cross(face.positions[f.y] - face.positions[f.x], face.positions[f.z] - face.positions[f.x]);
+    float len = glm::length(nrm);
+    face_tri_normal[t] = len > 0 ? nrm / len : glm::vec3(0.0f);
+  }
+
+  auto mean_distance = [&](const std::vector<glm::vec3>& pos) {
+    double s = 0.0;
+    for (const glm::vec3& p : pos) s += face_tree.closest(p).distance;
+    return float(s / pos.size() / size);
+  };
+  stats.mean_distance_before = face_tree.empty() ? 0.0f : mean_distance(x);
+
+  std::vector<char> is_tongue(n, 0);
+  for (uint32_t v : maskle.tongue) is_tongue[v] = 1;
+  double lambda = options.stiffness;
+  for (int round = 0; round < options.iterations + 1; ++round) {
+    std::vector<double> w(n, 0.0);
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 3);
+    uint32_t matched = 0;
+    if (round > 0 && !face_tree.empty()) {
+      std::vector<glm::vec3> normals = vertex_normals(x, maskle.triangles);
+      for (int i = 0; i < n; ++i) {
+        if (std::getenv("SKIPT") && is_tongue[i]) continue;
+        ClosestPoint cp = face_tree.closest(x[i]);
+        if (cp.distance > max_dist) continue;
+        if (glm::dot(normals[i], face_tri_normal[cp.triangle]) < options.min_normal_dot) continue;
+        glm::vec3 d = cp.point - x[i];
+        w[i] = 1.0;
+        rhs.row(i) << d.x, d.y, d.z;
+        ++matched;
+      }
+    }
+    for (int k = 0; k < marker_count; ++k) {
+      int i = int(maskle.landmarks[k]);
+      glm::vec3 d = face_markers[k] - x[i];
+      double wk = options.marker_weight;
+      rhs.row(i) = (w[i] * rhs.row(i) + wk * Eigen::RowVector3d(d.x, d.y, d.z)) / (w[i] + wk);
+      w[i] += wk;
+    }
+    for (int i = 0; i < n; ++i) rhs.row(i) *= w[i];
+    SpMat A = lambda * LtL;
+    // A small identity term keeps the system definite for mask parts without any target.
+    for (int i = 0; i < n; ++i) A.coeffRef(i, i) += w[i] + 1e-8;
+    Eigen::SimplicialLDLT<SpMat> solver(A);
+    if (solver.info() != Eigen::Success)
+      throw Error(ExitCode::fit, "", "registration", "the displacement system could not be factorised");
+    Eigen::MatrixXd u = solver.solve(rhs);
+    for (int i = 0; i < n; ++i) x[i] += glm::vec3(float(u(i, 0)), float(u(i, 1)), float(u(i, 2)));
+    stats.matched = matched;
+    stats.iterations = round;
+    if (round > 0) lambda *= options.stiffness_decay;
+  }
+  stats.mean_distance_after = face_tree.empty() ? 0.0f : mean_distance(x);
+  return stats;
+}
+
+}  // namespace maskle

@@ -1,0 +1,225 @@
+// Weight transfer (Evans et al. 2009, section 3.3). For every face vertex inside the mask's
+// bounding sphere, an infinite bidirectional ray along the vertex normal is cast onto the fitted
+// mask; the nearest hit's face gives the weights by Shepard inverse-distance interpolation of its
+// corners (Amidror 2002) or, in the default method, by the barycentric coordinates of the hit.
+// Vertices without a hit stay on the root joint. The default method adds, after Robust Skin
+// Weights Transfer (Abdrashitov et al. 2023): a normal-compatibility gate on hits, a closest-point
+// fallback gated by distance and normal, and a harmonic inpainting (Laplace equation over the
+// face's edges, matched vertices fixed) of the vertices near the mask that are still unmatched.
+#include "maskle/transfer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <glm/geometric.hpp>
+#include <tbb/parallel_for.h>
+
+#include "maskle/raycast.h"
+#include "maskle/spatial.h"
+
+namespace maskle {
+
+namespace {
+
+enum class State : uint8_t { outside, hit, fallback, unmatched };
+
+struct Sphere {
+  glm::vec3 centre{0.0f};
+  float radius = 0.0f;
+};
+
+Sphere bounding_sphere(const std::vector<glm::vec3>& p) {
+  Bounds b = bounds_of(p);
+  Sphere s;
+  s.centre = 0.5f * (b.min + b.max);
+  for (const glm::vec3& q : p) s.radius = std::max(s.radius, glm::length(q - s.centre));
+  return s;
+}
+
+// Polygon face of each mask triangle (triangulate_faces splits faces in order).
+std::vector<uint32_t> triangle_faces(const Maskle& m) {
+  std::vector<uint32_t> out;
+  out.reserve(m.triangles.size());
+  for (size_t f = 0; f < m.faces.size(); ++f)
+    for (size_t k = 2; k < m.faces[f].size(); ++k) out.push_back(uint32_t(f));
+  return out;
+}
+
+}  // namespace
+
+std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
+                                    const std::vector<glm::vec3>& mask_positions, const RayCaster& mask_rays,
+                                    const TriangleTree& mask_tree, float size, const TransferOptions& options,
+                                    TransferStats* stats_out) {
+  const uint32_t nv = uint32_t(face.positions.size());
+  const uint32_t nj = maskle.joint_count();
+  std::vector<float> weights(size_t(nv) * nj, 0.0f);
+  std::vector<State> state(nv, State::outside);
+
+  const Sphere sphere = bounding_sphere(mask_positions);
+  const float radius = sphere.radius * options.sphere_scale;
+  const float max_dist = options.max_distance > 0.0f ? options.max_distance * size : 0.0f;
+  const std::vector<uint32_t> tri_face = triangle_faces(maskle);
+  const bool faces_match = tri_face.size() == maskle.triangles.size();
+
+  std::vector<glm::vec3> tri_normal(maskle.triangles.size());
+  for (size_t t = 0; t < maskle.triangles.size(); ++t) {
+    const glm::uvec3& f = maskle.triangles[t];
+    glm::vec3 n = glm::cross(mask_positions[f.y] - mask_positions[f.x], mask_positions[f.z] - mask_positions[f.x]);
+    float len = glm::length(n);
+    tri_normal[t] = len > 0 ? n / len : glm::vec3(0.0f);
+  }
+  // The mask is oriented like the face (front faces out of the face): a hit counts only when the
+  // mask faces the same way as the vertex, so the far wall of a narrow gap (the other lip, the
+  // other side of the mouth cavity) is not taken.
+  auto normal_ok = [&](uint32_t tri, const glm::vec3& n) {
+    return options.min_normal_dot <= -1.0f || glm::dot(tri_normal[tri], n) >= options.min_normal_dot;
+  };
+
+  auto interpolate = [&](uint32_t tri, const glm::vec3& bary, const glm::vec3& point, float* row) {
+    if (options.interpolation == Interpolation::barycentric || !faces_match) {
+      const glm::uvec3& f = maskle.triangles[tri];
+      for (uint32_t j = 0; j < nj; ++j)
+        row[j] = bary.x * maskle.weight(f.x, j) + bary.y * maskle.weight(f.y, j) + bary.z * maskle.weight(f.z, j);
+      return;
+    }
+    // Shepard over the corners of the polygon face (triangle or quad) that was hit.
+    const std::vector<uint32_t>& poly = maskle.faces[tri_face[tri]];
+    double total = 0.0;
+    std::vector<double> acc(nj, 0.0);
+    for (uint32_t c : poly) {
+      double d = glm::length(mask_positions[c] - point);
+      if (d < 1e-9 * size) {  // on a corner: its weights exactly
+        for (uint32_t j = 0; j < nj; ++j) row[j] = maskle.weight(c, j);
+        return;
+      }
+      double wc = 1.0 / std::pow(d, double(options.shepard_power));
+      total += wc;
+      for (uint32_t j = 0; j < nj; ++j) acc[j] += wc * maskle.weight(c, j);
+    }
+    for (uint32_t j = 0; j < nj; ++j) row[j] = float(acc[j] / total);
+  };
+
+  // The bidirectional ray of the paper. Each half starts a little behind the vertex so that a mask
+  // lying exactly on the face (t = 0) is still hit; the nearer hit of the two wins.
+  const float eps = 1e-4f * size;
+  const float reach = max_dist > 0.0f ? max_dist + eps : std::numeric_limits<float>::infinity();
+  auto cast_both = [&](const glm::vec3& p, const glm::vec3& n) {
+    RayHit fwd = mask_rays.intersect(p - eps * n, n, 0.0f, reach);
+    RayHit bwd = mask_rays.intersect(p + eps * n, -n, 0.0f, reach);
+    if (fwd.hit) fwd.t -= eps;
+    if (bwd.hit) bwd.t = -(bwd.t - eps);
+    if (fwd.hit && (!bwd.hit || std::abs(fwd.t) <= std::abs(bwd.t))) return fwd;
+    return bwd;
+  };
+
+  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, nv, 1024), [&](const tbb::blocked_range<uint32_t>& r) {
+    for (uint32_t v = r.begin(); v != r.end(); ++v) {
+      float* row = &weights[size_t(v) * nj];
+      const glm::vec3& p = face.positions[v];
+      if (glm::length(p - sphere.centre) > radius) {
+        row[0] = 1.0f;
+        continue;
+      }
+      const glm::vec3& n = face.normals[v];
+      RayHit hit;
+      if (glm::length(n) > 0.0f) hit = cast_both(p, glm::normalize(n));
+      if (hit.hit && normal_ok(hit.triangle, n)) {
+        glm::vec3 point = p + hit.t * glm::normalize(n);
+        interpolate(hit.triangle, hit.barycentric, point, row);
+        state[v] = State::hit;
+        continue;
+      }
+      if (options.closest_fallback && !mask_tree.empty()) {
+        ClosestPoint cp = mask_tree.closest(p);
+        if (cp.distance <= options.fallback_distance * size && normal_ok(cp.triangle, n)) {
+          interpolate(cp.triangle, cp.barycentric, cp.point, row);
+          state[v] = State::fallback;
+          continue;
+        }
+        if (options.inpaint && cp.distance <= options.inpaint_distance * size) {
+          state[v] = State::unmatched;
+          continue;
+        }
+      }
+      row[0] = 1.0f;
+    }
+  });
+
+  TransferStats stats;
+  stats.vertices = nv;
+  std::vector<int> unknown_id(nv, -1);
+  std::vector<uint32_t> unknown;
+  for (uint32_t v = 0; v < nv; ++v) {
+    if (state[v] != State::outside || glm::length(face.positions[v] - sphere.centre) <= radius) ++stats.candidates;
+    if (state[v] == State::hit) ++stats.ray_hits;
+    if (state[v] == State::fallback) ++stats.fallback_hits;
+    if (state[v] == State::unmatched) {
+      unknown_id[v] = int(unknown.size());
+      unknown.push_back(v);
+    }
+  }
+
+  if (!unknown.empty()) {
+    // Harmonic inpainting: for each unknown vertex, deg * w_v - sum_{neighbours} w_u = 0, the
+    // neighbours that are known move to the right-hand side. Unknown vertices with no path to a
+    // known one keep the root (the system's rows for them are regularised).
+    Adjacency adj = vertex_adjacency(nv, face.triangles);
+    const int m = int(unknown.size());
+    std::vector<Eigen::Triplet<double>> trip;
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(m, nj);
+    for (int i = 0; i < m; ++i) {
+      uint32_t v = unknown[i];
+      double deg = adj.degree(v);
+      trip.emplace_back(i, i, deg + 1e-9);
+      for (uint32_t k = adj.offsets[v]; k < adj.offsets[v + 1]; ++k) {
+        uint32_t u = adj.neighbours[k];
+        if (unknown_id[u] >= 0) {
+          trip.emplace_back(i, unknown_id[u], -1.0);
+        } else {
+          for (uint32_t j = 0; j < nj; ++j) rhs(i, j) += weights[size_t(u) * nj + j];
+        }
+      }
+    }
+    Eigen::SparseMatrix<double> A(m, m);
+    A.setFromTriplets(trip.begin(), trip.end());
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+    Eigen::MatrixXd x = solver.solve(rhs);
+    for (int i = 0; i < m; ++i) {
+      float* row = &weights[size_t(unknown[i]) * nj];
+      double sum = 0.0;
+      for (uint32_t j = 0; j < nj; ++j) sum += std::max(0.0, x(i, j));
+      if (solver.info() != Eigen::Success || !(sum > 1e-6)) {
+        std::fill(row, row + nj, 0.0f);
+        row[0] = 1.0f;
+        ++stats.unweighted;
+        continue;
+      }
+      for (uint32_t j = 0; j < nj; ++j) row[j] = float(std::max(0.0, x(i, j)) / sum);
+      ++stats.inpainted;
+    }
+  }
+
+  // Normalise rows (interpolated rows sum to one up to rounding; keep them exact for smoothing).
+  for (uint32_t v = 0; v < nv; ++v) {
+    float* row = &weights[size_t(v) * nj];
+    double sum = 0.0;
+    for (uint32_t j = 0; j < nj; ++j) {
+      row[j] = std::max(0.0f, row[j]);
+      sum += row[j];
+    }
+    if (sum > 0.0) {
+      for (uint32_t j = 0; j < nj; ++j) row[j] = float(row[j] / sum);
+    } else {
+      row[0] = 1.0f;
+    }
+    if (state[v] == State::outside) ++stats.unweighted;
+  }
+  if (stats_out) *stats_out = stats;
+  return weights;
+}
+
+}  // namespace maskle

@@ -1,0 +1,30 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_executable(maskle_tests
+  mesh_test.cpp
+  markers_test.cpp
+  maskle_asset_test.cpp
+  gltf_io_test.cpp
+  raycast_test.cpp
+  spatial_test.cpp
+  placement_test.cpp
+  shrink_test.cpp
+  register_test.cpp
+  transfer_test.cpp
+  smooth_test.cpp
+  skin_weights_test.cpp
+  envelope_test.cpp
+  fit_test.cpp
+  compare_test.cpp
+)
+target_link_libraries(maskle_tests PRIVATE maskle::core GTest::gtest GTest::gtest_main)
+target_include_directories(maskle_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(maskle_tests PRIVATE
+  MASKLE_TEST_DATA="${PROJECT_SOURCE_DIR}"
+  MASKLE_TEST_TMP="${CMAKE_CURRENT_BINARY_DIR}/tmp")
+gtest_discover_tests(maskle_tests DISCOVERY_TIMEOUT 60)
+
+# End-to-end tests: the real CLI on the bundled assets, checked by the Khronos validator.
+add_test(NAME e2e_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e_cli PROPERTIES TIMEOUT 900)

@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# End-to-end tests of the maskle CLI on the bundled examples: exit codes, messages, outputs checked
+# by the Khronos glTF-Validator, determinism. Usage: run_e2e.sh MASKLE_BINARY PROJECT_ROOT
+set -uo pipefail
+bin=$1
+root=$2
+here=$(cd "$(dirname "$0")" && pwd)
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+pass() { echo "ok   $1"; }
+fail() { echo "FAIL $1"; fails=$((fails + 1)); }
+validate() { node "$here/validate.js" "$@"; }
+ex=$root/examples/mh_neutral
+car=$root/examples/mh_caricature
+
+# expect CODE NAME PATTERN -- command...: exit code and a one-line stderr containing PATTERN.
+expect() {
+  local code=$1 name=$2 pattern=$3
+  shift 4
+  "$@" >"$tmp/out" 2>"$tmp/err"
+  local rc=$?
+  if [ "$rc" != "$code" ]; then fail "$name: exit $rc, expected $code ($(head -c 300 "$tmp/err"))"; return; fi
+  if [ -n "$pattern" ] && ! grep -q -- "$pattern" "$tmp/err"; then fail "$name: stderr lacks '$pattern': $(cat "$tmp/err")"; return; fi
+  if [ "$code" != 0 ] && [ "${name#usage}" = "$name" ] && [ "$(grep -c . "$tmp/err")" != 1 ]; then fail "$name: error is not one line: $(cat "$tmp/err")"; return; fi
+  pass "$name"
+}
+
+# --- the main job, default Maskle, .glb and .gltf, report
+expect 0 "fit default maskle" "" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" -o "$tmp/neutral.glb" --report "$tmp/report.json"
+expect 0 "fit writes .gltf + .bin" "" -- "$bin" fit -i "$car/face.glb" -m "$car/markers.json" -o "$tmp/car.gltf"
+[ -f "$tmp/car.bin" ] && pass "gltf has its .bin" || fail "gltf has its .bin"
+expect 0 "fit paper method, paper maskle" "" -- "$bin" fit -i "$car/face.glb" -m "$car/markers.json" --maskle "$root/maskles/paper.glb" --method paper -o "$tmp/paper.glb"
+expect 0 "fit envelope baseline" "" -- "$bin" fit -i "$car/face.glb" -m "$car/markers.json" --transfer envelope -o "$tmp/envelope.glb"
+if validate "$tmp/neutral.glb" "$tmp/car.gltf" "$tmp/paper.glb" "$tmp/envelope.glb" >"$tmp/val" 2>&1; then pass "validator: 0 errors 0 warnings"; else fail "validator: $(cat "$tmp/val")"; fi
+node -e '
+const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
+const names = r.stages.map((s) => s.name);
+for (const s of ["load", "placement", "registration", "bones", "transfer", "smoothing", "write"])
+  if (!names.includes(s)) { console.error("report lacks stage " + s); process.exit(1); }
+if (!(r.placement.scale > 0)) process.exit(1);' "$tmp/report.json" && pass "report has the stages and the placement" || fail "report"
+expect 0 "-v prints one line per stage" "transfer: candidates=" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" -o "$tmp/v.glb" -v
+
+# --- the weights land where the bones' names say, scored against the gold rig
+"$bin" compare --gold "$car/gold.glb" --result "$tmp/car.gltf" --json >"$tmp/score.json" 2>"$tmp/err" && pass "compare runs" || fail "compare: $(cat "$tmp/err")"
+node -e '
+const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
+if (r.n_vertices !== 4491) { console.error("vertex count " + r.n_vertices); process.exit(1); }
+if (r.missing_joints.length) { console.error("missing " + r.missing_joints); process.exit(1); }
+if (!(r.case_mean < 2.0)) { console.error("case_mean " + r.case_mean); process.exit(1); }' "$tmp/score.json" && pass "caricature scored under 2% with all seven joints" || fail "score $(cat "$tmp/score.json")"
+expect 5 "compare --max-mean gate" "exceeds --max-mean" -- "$bin" compare --gold "$car/gold.glb" --result "$tmp/paper.glb" --max-mean 0.01
+
+# --- determinism: same bytes whatever the thread count
+"$bin" fit -i "$car/face.glb" -m "$car/markers.json" -o "$tmp/j1.glb" -j 1 && "$bin" fit -i "$car/face.glb" -m "$car/markers.json" -o "$tmp/j2.glb" -j 2
+cmp -s "$tmp/j1.glb" "$tmp/j2.glb" && pass "byte-identical with -j1 and -j2" || fail "outputs differ between -j1 and -j2"
+
+# --- bad input: one line naming the file and the field, documented exit code, no output
+expect 1 "usage: no subcommand" "" -- "$bin"
+expect 1 "usage: unknown option" "" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" -o "$tmp/x.glb" --bogus
+expect 2 "missing face file" "nope.glb" -- "$bin" fit -i "$tmp/nope.glb" -m "$ex/markers.json" -o "$tmp/x.glb"
+printf 'not a gltf' >"$tmp/bad.glb"
+expect 2 "not glTF" "bad.glb" -- "$bin" fit -i "$tmp/bad.glb" -m "$ex/markers.json" -o "$tmp/x.glb"
+head -c 5000 "$ex/face.glb" >"$tmp/trunc.glb"
+expect 2 "truncated GLB" "trunc.glb" -- "$bin" fit -i "$tmp/trunc.glb" -m "$ex/markers.json" -o "$tmp/x.glb"
+sed 's/"eye_right_outer": [0-9]*/"eye_right_outer": 999999/' "$ex/markers.json" >"$tmp/range.json"
+expect 2 "marker out of range" "markers.eye_right_outer" -- "$bin" fit -i "$ex/face.glb" -m "$tmp/range.json" -o "$tmp/x.glb"
+sed 's/"eye_right_outer"/"nose_tip"/' "$ex/markers.json" >"$tmp/extra.json"
+expect 2 "unknown marker" "markers.nose_tip" -- "$bin" fit -i "$ex/face.glb" -m "$tmp/extra.json" -o "$tmp/x.glb"
+printf '{"markers": {' >"$tmp/syntax.json"
+expect 2 "markers JSON syntax" "syntax.json" -- "$bin" fit -i "$ex/face.glb" -m "$tmp/syntax.json" -o "$tmp/x.glb"
+node -e '
+const m = JSON.parse(require("fs").readFileSync(process.argv[1])).markers;
+for (const [a, b] of [["mouth_corner_left", "mouth_corner_right"], ["eye_left_inner", "eye_right_inner"], ["eye_left_outer", "eye_right_outer"]]) [m[a], m[b]] = [m[b], m[a]];
+console.log(JSON.stringify({markers: m}));' "$ex/markers.json" >"$tmp/swapped.json"
+expect 2 "markers swapped left/right" "swapped" -- "$bin" fit -i "$ex/face.glb" -m "$tmp/swapped.json" -o "$tmp/x.glb"
+expect 2 "maskle without skin" "skin" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" --maskle "$ex/face.glb" -o "$tmp/x.glb"
+expect 1 "output is the input" "output" -- "$bin" fit -i "$tmp/neutral.glb" -m "$ex/markers.json" -o "$tmp/neutral.glb"
+expect 4 "unwritable output directory" "no/such/dir" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" -o "$tmp/no/such/dir/x.glb"
+[ ! -e "$tmp/x.glb" ] && pass "no output after failures" || fail "a failed run left $tmp/x.glb"
+ls -a "$tmp" | grep -q '\.tmp-' && fail "a temporary file was left behind" || pass "no temporary files left"
+
+# --- every benchmark case, where ../shared is present (issue 2's done criteria)
+cases=$root/../shared/bench/cases
+if [ -d "$cases" ]; then
+  for c in "$cases"/*/; do
+    n=$(basename "$c")
+    m=""
+    case $n in bento*) [ -f "$root/maskles/bento_ruth2.glb" ] && m="--maskle $root/maskles/bento_ruth2.glb" ;; esac
+    if "$bin" fit -i "$c/face.glb" -m "$c/markers.json" $m -o "$tmp/case_$n.glb" 2>"$tmp/err"; then
+      if validate "$tmp/case_$n.glb" >"$tmp/val" 2>&1 && "$bin" compare --gold "$c/gold.glb" --result "$tmp/case_$n.glb" >/dev/null 2>&1; then
+        pass "bench case $n: fits, validates, same vertices, seven joints"
+      else
+        fail "bench case $n: $(cat "$tmp/val")"
+      fi
+    else
+      fail "bench case $n: $(cat "$tmp/err")"
+    fi
+  done
+else
+  echo "skip bench cases: $cases not present"
+fi
+
+echo "e2e: $fails failure(s)"
+[ "$fails" = 0 ]

@@ -1,0 +1,108 @@
+// The pipeline on the bundled example faces (CC0, from ../shared/bench/cases).
+#include "maskle/fit.h"
+
+#include <algorithm>
+
+#include <gtest/gtest.h>
+
+#include "maskle/compare.h"
+#include "maskle/gltf_io.h"
+
+using namespace maskle;
+
+namespace {
+
+const std::string root = MASKLE_TEST_DATA;
+
+struct Example {
+  FaceScene face;
+  MarkerIndices markers;
+};
+
+Example load_example(const std::string& name) {
+  Example e;
+  e.face = load_face(root + "/examples/" + name + "/face.glb");
+  e.markers = load_markers(root + "/examples/" + name + "/markers.json", uint32_t(e.face.mesh.positions.size()));
+  return e;
+}
+
+int joint_index(const FitResult& r, const std::string& name) {
+  auto it = std::find(r.rig.joint_names.begin(), r.rig.joint_names.end(), name);
+  return it == r.rig.joint_names.end() ? -1 : int(it - r.rig.joint_names.begin());
+}
+
+// The vertices within `radius` of a marker vertex.
+std::vector<uint32_t> near(const FaceScene& f, uint32_t v, float radius) {
+  std::vector<uint32_t> out;
+  for (uint32_t i = 0; i < f.mesh.positions.size(); ++i)
+    if (glm::length(f.mesh.positions[i] - f.mesh.positions[v]) < radius) out.push_back(i);
+  return out;
+}
+
+int dominant(const FitResult& r, uint32_t v) {
+  const uint32_t nj = uint32_t(r.rig.joint_names.size());
+  const float* row = &r.dense_weights[size_t(v) * nj];
+  return int(std::max_element(row, row + nj) - row);
+}
+
+// Weights land where the bones' names say: the lips' markers are dominated by their lip, never
+// the other; the mouth corners carry their corner bone.
+void expect_lips_right(const Example& e, const FitResult& r, float radius) {
+  const int up = joint_index(r, "upper_lip"), lo = joint_index(r, "lower_lip");
+  ASSERT_GE(up, 0);
+  ASSERT_GE(lo, 0);
+  for (uint32_t v : near(e.face, e.markers[upper_lip_top], radius)) {
+    EXPECT_EQ(dominant(r, v), up) << "vertex " << v << " near upper_lip_top";
+    EXPECT_NE(dominant(r, v), lo) << "vertex " << v << " near upper_lip_top";
+  }
+  for (uint32_t v : near(e.face, e.markers[lower_lip_bottom], radius)) {
+    EXPECT_EQ(dominant(r, v), lo) << "vertex " << v << " near lower_lip_bottom";
+  }
+  const uint32_t nj = uint32_t(r.rig.joint_names.size());
+  const int cl = joint_index(r, "mouth_corner_L"), cr = joint_index(r, "mouth_corner_R");
+  EXPECT_GT(r.dense_weights[size_t(e.markers[mouth_corner_left]) * nj + cl], 0.2f) << "left corner";
+  EXPECT_GT(r.dense_weights[size_t(e.markers[mouth_corner_right]) * nj + cr], 0.2f) << "right corner";
+  EXPECT_LT(r.dense_weights[size_t(e.markers[mouth_corner_left]) * nj + cr], 0.05f) << "left corner has no right weight";
+}
+
+}  // namespace
+
+TEST(Fit, PaperMethodPaperMaskleOnTheNeutralFace) {
+  Example e = load_example("mh_neutral");
+  Maskle m = load_maskle(root + "/maskles/paper.glb");
+  FitResult r = fit_face(e.face, e.markers, m, fit_options_for(Method::paper));
+  ASSERT_EQ(r.rig.joints.size(), e.face.mesh.positions.size()) << "one influence set per vertex, order kept";
+  auto shrink = std::find_if(r.stages.begin(), r.stages.end(), [](const StageReport& s) { return s.name == "shrink"; });
+  ASSERT_NE(shrink, r.stages.end()) << "the paper method shrinks";
+  expect_lips_right(e, r, 0.002f);
+}
+
+TEST(Fit, DefaultMaskleIsAccurateOnAnotherFace) {
+  Example e = load_example("mh_caricature");
+  Maskle m = load_maskle(root + "/maskles/default.glb");
+  FitResult r = fit_face(e.face, e.markers, m, fit_options_for(Method::maskle));
+  expect_lips_right(e, r, 0.003f);
+  SkinnedMesh gold = load_skinned(root + "/examples/mh_caricature/gold.glb");
+  SkinnedMesh res;
+  res.mesh = e.face.mesh;
+  res.joint_names = r.rig.joint_names;
+  res.weights = r.dense_weights;
+  CompareResult c = compare_skins(gold, res, "gold", "result");
+  EXPECT_LT(c.mean_percent, 2.0) << "accuracy regression on mh_caricature";
+  EXPECT_GT(c.dominant_agreement, 0.85);
+}
+
+TEST(Fit, ResultsDoNotDependOnTheThreadCount) {
+  Example e = load_example("mh_caricature");
+  Maskle m = load_maskle(root + "/maskles/default.glb");
+  std::vector<float> one, two;
+  {
+    auto limit = limit_threads(1);
+    one = fit_face(e.face, e.markers, m, fit_options_for(Method::maskle)).dense_weights;
+  }
+  {
+    auto limit = limit_threads(2);
+    two = fit_face(e.face, e.markers, m, fit_options_for(Method::maskle)).dense_weights;
+  }
+  EXPECT_TRUE(one == two) << "bit-identical weights with 1 and 2 threads";
+}

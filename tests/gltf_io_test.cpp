@@ -1,0 +1,921 @@
+// Tests of the glTF adapter (src/gltf_io.cpp). The glTF inputs are built here, byte by byte, with
+// a small writer (JSON via nlohmann, buffers packed by hand), so the tests do not depend on tinygltf.
+//
+// The Khronos validator is run on written files when available: MASKLE_VALIDATOR names a node
+// script that takes a glTF path and prints "errors=N warnings=M" on its first line, followed by
+// the messages; otherwise /tmp/val/node_modules/gltf-validator is used through a script written
+// here; without either, the validator part of a test is skipped.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <sys/stat.h>
+
+#include <nlohmann/json.hpp>
+
+#include "helpers.h"
+#include "maskle/error.h"
+#include "maskle/file_util.h"
+#include "maskle/gltf_io.h"
+#include "maskle/maskle_asset.h"
+
+namespace maskle {
+namespace {
+
+using nlohmann::json;
+
+constexpr int kByte = 5120, kUByte = 5121, kShort = 5122, kUShort = 5123, kUInt = 5125, kFloat = 5126;
+
+std::string tmp_path(const std::string& name) {
+  mkdir(MASKLE_TEST_TMP, 0755);
+  return std::string(MASKLE_TEST_TMP) + "/" + name;
+}
+
+bool exists(const std::string& path) {
+  struct stat st{};
+  return stat(path.c_str(), &st) == 0;
+}
+
+template <typename T>
+std::string bytes_of(const std::vector<T>& v) {
+  return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+
+std::string base64(const std::string& in) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    uint32_t n = uint32_t(uint8_t(in[i])) << 16 | uint32_t(uint8_t(in[i + 1])) << 8 | uint8_t(in[i + 2]);
+    out += {t[n >> 18], t[(n >> 12) & 63], t[(n >> 6) & 63], t[n & 63]};
+  }
+  if (i + 1 == in.size()) {
+    uint32_t n = uint32_t(uint8_t(in[i])) << 16;
+    out += {t[n >> 18], t[(n >> 12) & 63], '=', '='};
+  } else if (i + 2 == in.size()) {
+    uint32_t n = uint32_t(uint8_t(in[i])) << 16 | uint32_t(uint8_t(in[i + 1])) << 8;
+    out += {t[n >> 18], t[(n >> 12) & 63], t[(n >> 6) & 63], '='};
+  }
+  return out;
+}
+
+// A minimal glTF writer: one buffer, one bufferView per accessor.
+struct Gltf {
+  json doc = {{"asset", {{"version", "2.0"}}}, {"scene", 0}, {"scenes", {{{"nodes", json::array()}}}}};
+  std::string bin;
+
+  int view(const std::string& data, int target = 0) {
+    while (bin.size() % 4) bin.push_back('\0');
+    json v = {{"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", data.size()}};
+    if (target) v["target"] = target;
+    bin += data;
+    doc["bufferViews"].push_back(v);
+    return int(doc["bufferViews"].size() - 1);
+  }
+  int accessor(const std::string& data, int component_type, const char* type, size_t count, json extra = json::object()) {
+    json a = {{"bufferView", view(data)}, {"componentType", component_type}, {"type", type}, {"count", count}};
+    a.update(extra);
+    doc["accessors"].push_back(a);
+    return int(doc["accessors"].size() - 1);
+  }
+  int positions(const std::vector<float>& xyz) {
+    std::vector<float> lo(3, 1e30f), hi(3, -1e30f);
+    for (size_t i = 0; i < xyz.size(); ++i) lo[i % 3] = std::min(lo[i % 3], xyz[i]), hi[i % 3] = std::max(hi[i % 3], xyz[i]);
+    return accessor(bytes_of(xyz), kFloat, "VEC3", xyz.size() / 3, {{"min", lo}, {"max", hi}});
+  }
+  // A mesh with the given primitives on a new root node; returns the node index.
+  int mesh_node(const std::string& name, const std::vector<json>& primitives, json node = json::object()) {
+    doc["meshes"].push_back({{"name", name}, {"primitives", primitives}});
+    node["mesh"] = doc["meshes"].size() - 1;
+    node["name"] = name;
+    doc["nodes"].push_back(node);
+    int n = int(doc["nodes"].size() - 1);
+    doc["scenes"][0]["nodes"].push_back(n);
+    return n;
+  }
+
+  std::string glb() const {
+    json d = doc;
+    d["buffers"] = {{{"byteLength", bin.size()}}};
+    std::string j = d.dump(), b = bin;
+    while (j.size() % 4) j.push_back(' ');
+    while (b.size() % 4) b.push_back('\0');
+    auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+    return "glTF" + u32(2) + u32(uint32_t(28 + j.size() + b.size())) + u32(uint32_t(j.size())) + "JSON" + j +
+           u32(uint32_t(b.size())) + "BIN" + std::string(1, '\0') + b;
+  }
+  void write_glb(const std::string& path) const { write_file_atomic(path, glb()); }
+  void write_gltf(const std::string& path, const std::string& bin_name) const {
+    json d = doc;
+    d["buffers"] = {{{"byteLength", bin.size()}, {"uri", bin_name}}};
+    write_file_atomic(path.substr(0, path.find_last_of('/') + 1) + bin_name, bin);
+    write_file_atomic(path, d.dump(2));
+  }
+  void write_gltf_data_uri(const std::string& path) const {
+    json d = doc;
+    d["buffers"] = {{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}};
+    write_file_atomic(path, d.dump());
+  }
+};
+
+// A unit quad in z = 0: 4 vertices, 2 triangles, normals +Z.
+const std::vector<float> kQuad = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+const std::vector<float> kQuadNormals = {0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1};
+const std::vector<uint16_t> kQuadIndices = {0, 1, 2, 0, 2, 3};
+
+json quad_primitive(Gltf& g, bool normals = true) {
+  json p = {{"attributes", {{"POSITION", g.positions(kQuad)}}},
+            {"indices", g.accessor(bytes_of(kQuadIndices), kUShort, "SCALAR", 6)}};
+  if (normals) p["attributes"]["NORMAL"] = g.accessor(bytes_of(kQuadNormals), kFloat, "VEC3", 4);
+  return p;
+}
+
+Gltf quad_gltf() {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g)});
+  return g;
+}
+
+void expect_quad(const FaceScene& f, const std::string& what) {
+  ASSERT_EQ(f.mesh.positions.size(), 4u) << what << ": vertex count";
+  ASSERT_EQ(f.mesh.triangles.size(), 2u) << what << ": triangle count";
+  for (size_t i = 0; i < 4; ++i)
+    EXPECT_EQ(f.mesh.positions[i], glm::vec3(kQuad[3 * i], kQuad[3 * i + 1], kQuad[3 * i + 2])) << what << ": vertex " << i;
+  EXPECT_EQ(f.mesh.triangles[0], glm::uvec3(0, 1, 2)) << what << ": triangle 0";
+  EXPECT_EQ(f.mesh.triangles[1], glm::uvec3(0, 2, 3)) << what << ": triangle 1";
+}
+
+// Runs `f` and returns the maskle::Error it throws (fails the test when it throws nothing).
+template <typename F>
+Error error_of(F f, const std::string& what) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e;
+  }
+  ADD_FAILURE() << what << ": no maskle::Error thrown";
+  return Error(ExitCode::ok, "", "", "");
+}
+
+// ---- the validator -----------------------------------------------------------------------------
+
+struct Validation {
+  bool available = false;
+  int errors = -1, warnings = -1;
+  std::string output;
+};
+
+Validation validate(const std::string& path) {
+  Validation v;
+  std::string script;
+  if (const char* env = std::getenv("MASKLE_VALIDATOR")) {
+    script = env;
+  } else if (exists("/tmp/val/node_modules/gltf-validator")) {
+    script = tmp_path("validate.js");
+    std::ofstream(script) << R"(const fs = require('fs'), path = require('path');
+const v = require('/tmp/val/node_modules/gltf-validator');
+const f = process.argv[2];
+v.validateBytes(new Uint8Array(fs.readFileSync(f)), {uri: f, maxIssues: 100,
+    externalResourceFunction: (u) => Promise.resolve(new Uint8Array(fs.readFileSync(path.join(path.dirname(f), decodeURIComponent(u)))))})
+  .then((r) => { console.log('errors=' + r.issues.numErrors + ' warnings=' + r.issues.numWarnings);
+                 for (const m of r.issues.messages) if (m.severity <= 1) console.log(m.code + ' ' + m.pointer + ' ' + m.message); })
+  .catch((e) => console.log('failed ' + e));
+)";
+  } else {
+    return v;
+  }
+  v.available = true;
+  const std::string out = tmp_path("validate.out");
+  std::string cmd = "node '" + script + "' '" + path + "' > '" + out + "' 2>&1";
+  if (std::system(cmd.c_str()) != 0) return v;
+  v.output = read_file(out);
+  std::sscanf(v.output.c_str(), "errors=%d warnings=%d", &v.errors, &v.warnings);
+  return v;
+}
+
+#define EXPECT_VALID(path)                                                                             \
+  do {                                                                                                 \
+    Validation val_ = validate(path);                                                                  \
+    if (val_.available) {                                                                              \
+      EXPECT_EQ(val_.errors, 0) << path << ": validator errors:\n" << val_.output;                   \
+      EXPECT_EQ(val_.warnings, 0) << path << ": validator warnings:\n" << val_.output;               \
+    } else {                                                                                           \
+      std::printf("[ NOTE     ] validator not available (install gltf-validator in /tmp/val or set " \
+                  "MASKLE_VALIDATOR); %s not validated\n", std::string(path).c_str());                 \
+    }                                                                                                  \
+  } while (0)
+
+// Reads the JSON and BIN chunks of a GLB written by maskle.
+struct Glb {
+  json doc;
+  std::string bin;
+};
+Glb read_glb(const std::string& path) {
+  std::string b = read_file(path);
+  uint32_t jlen;
+  std::memcpy(&jlen, b.data() + 12, 4);
+  Glb g;
+  g.doc = json::parse(b.substr(20, jlen));
+  if (b.size() > 20 + jlen + 8) {
+    uint32_t blen;
+    std::memcpy(&blen, b.data() + 20 + jlen, 4);
+    g.bin = b.substr(28 + jlen, blen);
+  }
+  return g;
+}
+
+// A rig of a root and `children` joints spread over the face: vertex v is weighted to joint
+// v % (#J) (0.75) and the root (0.25).
+FaceRig test_rig(const FaceScene& face, int children) {
+  FaceRig rig;
+  rig.joint_names.push_back("rest");
+  rig.joint_parents.push_back(-1);
+  rig.joint_positions.push_back(glm::vec3(0.0f, 0.5f, -0.1f));
+  for (int j = 1; j <= children; ++j) {
+    rig.joint_names.push_back("joint" + std::to_string(j));
+    rig.joint_parents.push_back(0);
+    rig.joint_positions.push_back(face.mesh.positions[size_t(j) % face.mesh.positions.size()]);
+  }
+  const size_t J = rig.joint_names.size();
+  for (size_t v = 0; v < face.mesh.positions.size(); ++v) {
+    uint16_t j = uint16_t(v % J);
+    if (j == 0) {
+      rig.joints.push_back({0, 0, 0, 0});
+      rig.weights.push_back({1, 0, 0, 0});
+    } else {
+      rig.joints.push_back({j, 0, 0, 0});
+      rig.weights.push_back({0.75f, 0.25f, 0, 0});
+    }
+  }
+  return rig;
+}
+
+// ================================================================================================
+// load_face: formats
+// ================================================================================================
+
+TEST(GltfIo, LoadsGlb) {
+  const std::string p = tmp_path("quad.glb");
+  quad_gltf().write_glb(p);
+  FaceScene f = load_face(p);
+  expect_quad(f, "glb");
+  EXPECT_TRUE(f.normals_from_file) << "the NORMAL attribute is used";
+  EXPECT_EQ(f.mesh.normals[2], glm::vec3(0, 0, 1)) << "normal of vertex 2";
+  EXPECT_EQ(f.node, 0) << "face node";
+  EXPECT_EQ(f.mesh_index, 0) << "face mesh";
+  EXPECT_EQ(f.mesh_name, "face") << "mesh name";
+  EXPECT_EQ(f.primitive_vertex_offsets, (std::vector<uint32_t>{0, 4})) << "primitive offsets";
+  EXPECT_TRUE(f.warnings.empty()) << "one mesh: no warning";
+  EXPECT_EQ(f.world, glm::mat4(1.0f)) << "root node without transform";
+}
+
+TEST(GltfIo, LoadsGltfWithExternalBin) {
+  const std::string p = tmp_path("quad_ext.gltf");
+  quad_gltf().write_gltf(p, "quad_ext_data.bin");
+  expect_quad(load_face(p), "gltf + bin");
+}
+
+TEST(GltfIo, LoadsGltfWithDataUri) {
+  const std::string p = tmp_path("quad_uri.gltf");
+  quad_gltf().write_gltf_data_uri(p);
+  expect_quad(load_face(p), "data URI");
+}
+
+TEST(GltfIo, AllIndexComponentTypes) {
+  for (int type : {kUByte, kUShort, kUInt}) {
+    Gltf g;
+    std::string idx;
+    if (type == kUByte) idx = bytes_of(std::vector<uint8_t>{0, 1, 2, 0, 2, 3});
+    if (type == kUShort) idx = bytes_of(kQuadIndices);
+    if (type == kUInt) idx = bytes_of(std::vector<uint32_t>{0, 1, 2, 0, 2, 3});
+    g.mesh_node("face", {{{"attributes", {{"POSITION", g.positions(kQuad)}}}, {"indices", g.accessor(idx, type, "SCALAR", 6)}}});
+    const std::string p = tmp_path("idx" + std::to_string(type) + ".glb");
+    g.write_glb(p);
+    expect_quad(load_face(p), "index componentType " + std::to_string(type));
+  }
+}
+
+TEST(GltfIo, NonIndexedPrimitive) {
+  Gltf g;
+  g.mesh_node("face", {{{"attributes", {{"POSITION", g.positions({0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 0, 0, 1, 1, 0, 0, 1, 0})}}}}});
+  const std::string p = tmp_path("nonindexed.glb");
+  g.write_glb(p);
+  FaceScene f = load_face(p);
+  ASSERT_EQ(f.mesh.triangles.size(), 2u) << "6 vertices -> 2 triangles";
+  EXPECT_EQ(f.mesh.triangles[1], glm::uvec3(3, 4, 5)) << "implicit indices";
+}
+
+TEST(GltfIo, StripAndFanBecomeTriangleLists) {
+  Gltf g;
+  json strip = {{"attributes", {{"POSITION", g.positions(kQuad)}}},
+                {"indices", g.accessor(bytes_of(std::vector<uint16_t>{0, 1, 3, 2}), kUShort, "SCALAR", 4)},
+                {"mode", 5}};
+  json fan = {{"attributes", {{"POSITION", g.positions(kQuad)}}}, {"mode", 6}};
+  g.mesh_node("face", {strip, fan});
+  const std::string p = tmp_path("stripfan.glb");
+  g.write_glb(p);
+  FaceScene f = load_face(p);
+  ASSERT_EQ(f.mesh.triangles.size(), 4u) << "2 strip + 2 fan triangles";
+  EXPECT_EQ(f.mesh.triangles[0], glm::uvec3(0, 1, 3)) << "strip triangle 0";
+  EXPECT_EQ(f.mesh.triangles[1], glm::uvec3(3, 1, 2)) << "strip triangle 1 (odd: winding kept)";
+  EXPECT_EQ(f.mesh.triangles[2], glm::uvec3(5, 6, 4)) << "fan triangle 0 (offset by 4)";
+  EXPECT_EQ(f.mesh.triangles[3], glm::uvec3(6, 7, 4)) << "fan triangle 1";
+}
+
+TEST(GltfIo, TwoPrimitivesAreConcatenated) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g), quad_primitive(g)});
+  const std::string p = tmp_path("twoprims.glb");
+  g.write_glb(p);
+  FaceScene f = load_face(p);
+  ASSERT_EQ(f.mesh.positions.size(), 8u) << "4 + 4 vertices";
+  EXPECT_EQ(f.primitive_vertex_offsets, (std::vector<uint32_t>{0, 4, 8})) << "offsets";
+  EXPECT_EQ(f.mesh.triangles[2], glm::uvec3(4, 5, 6)) << "second primitive re-indexed";
+}
+
+// ================================================================================================
+// load_face: mesh choice
+// ================================================================================================
+
+Gltf two_meshes() {
+  Gltf g;
+  g.mesh_node("small", {{{"attributes", {{"POSITION", g.positions({0, 0, 0, 1, 0, 0, 0, 1, 0})}}}}});
+  g.mesh_node("big", {quad_primitive(g)});
+  return g;
+}
+
+TEST(GltfIo, LargestMeshPickedWithWarning) {
+  const std::string p = tmp_path("twomeshes.glb");
+  two_meshes().write_glb(p);
+  FaceScene f = load_face(p);
+  EXPECT_EQ(f.mesh_name, "big") << "largest triangle mesh";
+  EXPECT_EQ(f.node, 1) << "its node";
+  ASSERT_EQ(f.warnings.size(), 1u) << "a warning about the choice";
+  EXPECT_NE(f.warnings[0].find("big"), std::string::npos) << "warning names the pick: " << f.warnings[0];
+}
+
+TEST(GltfIo, MeshChosenByName) {
+  const std::string p = tmp_path("twomeshes_name.glb");
+  two_meshes().write_glb(p);
+  FaceScene f = load_face(p, {"small"});
+  EXPECT_EQ(f.mesh_name, "small") << "--mesh small";
+  EXPECT_EQ(f.mesh.positions.size(), 3u) << "3 vertices";
+  EXPECT_TRUE(f.warnings.empty()) << "explicit choice: no warning";
+  Error e = error_of([&] { load_face(p, {"nose"}); }, "missing mesh name");
+  EXPECT_EQ(e.code(), ExitCode::input) << e.what();
+  EXPECT_NE(std::string(e.what()).find("nose"), std::string::npos) << "names the missing mesh: " << e.what();
+  EXPECT_NE(std::string(e.what()).find("'big'"), std::string::npos) << "lists available meshes: " << e.what();
+}
+
+TEST(GltfIo, SharedMeshUsesFirstNodeInSceneOrder) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g)}, {{"translation", {5, 0, 0}}});
+  g.doc["nodes"].push_back({{"mesh", 0}, {"translation", {0, 0, 7}}});
+  g.doc["scenes"][0]["nodes"] = {1, 0};
+  const std::string p = tmp_path("shared.glb");
+  g.write_glb(p);
+  FaceScene f = load_face(p);
+  EXPECT_EQ(f.node, 1) << "node 1 comes first in the scene";
+  EXPECT_EQ(f.mesh.positions[0], glm::vec3(0, 0, 7)) << "its transform applied";
+}
+
+// ================================================================================================
+// load_face: transforms and attribute encodings
+// ================================================================================================
+
+TEST(GltfIo, WorldTransformOfNestedNode) {
+  Gltf g;
+  // child: rotation 90 degrees about +Z, scale 2; parent: translation (1, 2, 3).
+  const float s = std::sqrt(0.5f);
+  g.mesh_node("face", {quad_primitive(g)}, {{"rotation", {0, 0, s, s}}, {"scale", {2, 2, 2}}});
+  g.doc["nodes"].push_back({{"name", "head"}, {"translation", {1, 2, 3}}, {"children", {0}}});
+  g.doc["scenes"][0]["nodes"] = {1};
+  const std::string p = tmp_path("nested.glb");
+  g.write_glb(p);
+  FaceScene f = load_face(p);
+  // (x, y, 0) -> rotate -> (-y, x, 0) -> scale 2 -> translate.
+  for (size_t i = 0; i < 4; ++i) {
+    glm::vec3 want(1 - 2 * kQuad[3 * i + 1], 2 + 2 * kQuad[3 * i], 3);
+    EXPECT_LT(glm::length(f.mesh.positions[i] - want), 1e-6f) << "world position of vertex " << i;
+    EXPECT_LT(glm::length(f.mesh.normals[i] - glm::vec3(0, 0, 1)), 1e-6f) << "unit world normal of vertex " << i;
+  }
+  EXPECT_LT(std::abs(f.world[3][0] - 1.0f), 1e-6f) << "world matrix translation";
+}
+
+TEST(GltfIo, MatrixTransformAndNormalInverseTranspose) {
+  Gltf g;
+  // Non-uniform scale (x3) in a matrix: normals use the inverse transpose and are renormalised.
+  const std::vector<float> n = {1, 1, 0, 1, 1, 0, 1, 1, 0, 1, 1, 0};
+  json prim = {{"attributes", {{"POSITION", g.positions(kQuad)}, {"NORMAL", g.accessor(bytes_of(n), kFloat, "VEC3", 4)}}},
+               {"indices", g.accessor(bytes_of(kQuadIndices), kUShort, "SCALAR", 6)}};
+  g.mesh_node("face", {prim}, {{"matrix", {3, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}}});
+  const std::string p = tmp_path("matrix.glb");
+  g.write_glb(p);
+  FaceScene f = load_face(p);
+  EXPECT_EQ(f.mesh.positions[1], glm::vec3(3, 0, 0)) << "scaled x";
+  glm::vec3 want = glm::normalize(glm::vec3(1.0f / 3.0f, 1, 0));
+  EXPECT_LT(glm::length(f.mesh.normals[0] - want), 1e-6f) << "inverse-transpose normal";
+}
+
+TEST(GltfIo, QuantizedNormalizedInt16Positions) {
+  Gltf g;
+  g.doc["extensionsUsed"] = {"KHR_mesh_quantization"};
+  g.doc["extensionsRequired"] = {"KHR_mesh_quantization"};
+  // int16 VEC3 padded to 8 bytes per element (byteStride 8), normalized.
+  std::vector<int16_t> q = {0, 0, 0, 0, 32767, 0, 0, 0, 32767, 32767, 0, 0, -32767, 16384, -32768, 0};
+  int a = g.accessor(bytes_of(q), kShort, "VEC3", 4, {{"normalized", true}, {"min", {-32767, 0, -32768}}, {"max", {32767, 32767, 0}}});
+  g.doc["bufferViews"][g.doc["accessors"][a]["bufferView"].get<int>()]["byteStride"] = 8;
+  g.mesh_node("face", {{{"attributes", {{"POSITION", a}}}, {"indices", g.accessor(bytes_of(kQuadIndices), kUShort, "SCALAR", 6)}}},
+              {{"scale", {2, 2, 2}}});
+  const std::string p = tmp_path("quantized.glb");
+  g.write_glb(p);
+  FaceScene f = load_face(p);
+  EXPECT_EQ(f.mesh.positions[1], glm::vec3(2, 0, 0)) << "32767 -> 1, scaled by 2";
+  EXPECT_LT(glm::length(f.mesh.positions[3] - glm::vec3(-2, 2 * 16384 / 32767.0f, -2)), 1e-6f)
+      << "-32767 and -32768 both -> -1 (clamped)";
+  EXPECT_FALSE(f.normals_from_file) << "no NORMAL: computed";
+}
+
+TEST(GltfIo, SparseAccessorsAndAccessorWithoutBufferView) {
+  Gltf g;
+  // POSITION: the quad with vertex 2 replaced by (5, 5, 0) through a sparse substitution.
+  json sparse = {{"count", 1},
+                 {"indices", {{"bufferView", g.view(bytes_of(std::vector<uint8_t>{2, 0, 0, 0}))}, {"componentType", kUByte}}},
+                 {"values", {{"bufferView", g.view(bytes_of(std::vector<float>{5, 5, 0}))}}}};
+  int pos = g.positions(kQuad);
+  g.doc["accessors"][pos]["sparse"] = sparse;
+  g.doc["accessors"][pos]["max"] = {5, 5, 0};
+  // NORMAL: no bufferView (zeros) and a sparse substitution of all four normals.
+  json nsparse = {{"count", 4},
+                  {"indices", {{"bufferView", g.view(bytes_of(std::vector<uint16_t>{0, 1, 2, 3}))}, {"componentType", kUShort}}},
+                  {"values", {{"bufferView", g.view(bytes_of(kQuadNormals))}}}};
+  g.doc["accessors"].push_back({{"componentType", kFloat}, {"type", "VEC3"}, {"count", 4}, {"sparse", nsparse}});
+  int nor = int(g.doc["accessors"].size() - 1);
+  g.mesh_node("face", {{{"attributes", {{"POSITION", pos}, {"NORMAL", nor}}},
+                        {"indices", g.accessor(bytes_of(kQuadIndices), kUShort, "SCALAR", 6)}}});
+  const std::string p = tmp_path("sparse.glb");
+  g.write_glb(p);
+  FaceScene f = load_face(p);
+  EXPECT_EQ(f.mesh.positions[2], glm::vec3(5, 5, 0)) << "sparse substitution";
+  EXPECT_EQ(f.mesh.positions[1], glm::vec3(1, 0, 0)) << "other vertices from the bufferView";
+  EXPECT_TRUE(f.normals_from_file) << "sparse-only normals are valid";
+  EXPECT_EQ(f.mesh.normals[3], glm::vec3(0, 0, 1)) << "normal from the sparse values";
+}
+
+TEST(GltfIo, MissingNormalsAreComputed) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g, false)});
+  const std::string p = tmp_path("nonormals.glb");
+  g.write_glb(p);
+  FaceScene f = load_face(p);
+  EXPECT_FALSE(f.normals_from_file) << "computed normals";
+  ASSERT_EQ(f.mesh.normals.size(), 4u) << "one normal per vertex";
+  EXPECT_LT(glm::length(f.mesh.normals[0] - glm::vec3(0, 0, 1)), 1e-6f) << "counter-clockwise quad faces +Z";
+}
+
+// ================================================================================================
+// load_face: bad input
+// ================================================================================================
+
+void expect_input_error(const std::string& path, const std::vector<std::string>& parts, const std::string& what) {
+  Error e = error_of([&] { load_face(path); }, what);
+  EXPECT_EQ(e.code(), ExitCode::input) << what << ": " << e.what();
+  EXPECT_EQ(e.file(), path) << what << ": names the file";
+  for (const std::string& s : parts) EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << what << ": '" << s << "' in: " << e.what();
+  EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << what << ": one line: " << e.what();
+}
+
+TEST(GltfIo, TruncatedGlb) {
+  const std::string p = tmp_path("truncated.glb");
+  std::string b = quad_gltf().glb();
+  write_file_atomic(p, b.substr(0, b.size() - 40));
+  expect_input_error(p, {}, "truncated GLB");
+  write_file_atomic(p, b.substr(0, 10));
+  expect_input_error(p, {}, "GLB header only");
+}
+
+TEST(GltfIo, JsonSyntaxError) {
+  const std::string p = tmp_path("syntax.gltf");
+  write_file_atomic(p, "{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [ }");
+  expect_input_error(p, {}, "JSON syntax error");
+}
+
+TEST(GltfIo, NotAGltfFile) {
+  const std::string p = tmp_path("notgltf.glb");
+  write_file_atomic(p, "\x89PNG\r\n\x1a\n not a model at all");
+  expect_input_error(p, {"not a glTF"}, "PNG bytes");
+  expect_input_error(tmp_path("does_not_exist.glb"), {}, "missing file");
+}
+
+TEST(GltfIo, AccessorPastTheEndOfItsBufferView) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g)});
+  g.doc["accessors"][0]["count"] = 40;
+  const std::string p = tmp_path("pastend.glb");
+  g.write_glb(p);
+  expect_input_error(p, {"accessors[0]", "past the end of bufferView 0"}, "accessor out of range");
+}
+
+TEST(GltfIo, BufferViewPastTheEndOfTheBuffer) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g)});
+  g.doc["bufferViews"][1]["byteLength"] = 100000;
+  const std::string p = tmp_path("viewpastend.glb");
+  g.write_glb(p);
+  expect_input_error(p, {"bufferViews[1]", "buffer 0"}, "bufferView out of range");
+}
+
+TEST(GltfIo, IndexOutOfRange) {
+  Gltf g;
+  g.mesh_node("face", {{{"attributes", {{"POSITION", g.positions(kQuad)}}},
+                        {"indices", g.accessor(bytes_of(std::vector<uint16_t>{0, 1, 9}), kUShort, "SCALAR", 3)}}});
+  const std::string p = tmp_path("badindex.glb");
+  g.write_glb(p);
+  expect_input_error(p, {"accessors[1]", "index 9"}, "index out of range");
+}
+
+TEST(GltfIo, NanPosition) {
+  Gltf g;
+  std::vector<float> q = kQuad;
+  q[4] = std::nanf("");
+  g.mesh_node("face", {{{"attributes", {{"POSITION", g.accessor(bytes_of(q), kFloat, "VEC3", 4)}}},
+                        {"indices", g.accessor(bytes_of(kQuadIndices), kUShort, "SCALAR", 6)}}});
+  const std::string p = tmp_path("nan.glb");
+  g.write_glb(p);
+  expect_input_error(p, {"accessors[0]", "non-finite", "vertex 1"}, "NaN position");
+}
+
+TEST(GltfIo, DracoIsRejected) {
+  Gltf g;
+  json prim = quad_primitive(g);
+  prim["extensions"] = {{"KHR_draco_mesh_compression", {{"bufferView", 0}, {"attributes", {{"POSITION", 0}}}}}};
+  g.mesh_node("face", {prim});
+  g.doc["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+  const std::string p = tmp_path("draco.glb");
+  g.write_glb(p);
+  expect_input_error(p, {"KHR_draco_mesh_compression", "Draco-compressed meshes are not supported"}, "Draco");
+}
+
+TEST(GltfIo, NoTriangleMesh) {
+  Gltf g;
+  g.mesh_node("lines", {{{"attributes", {{"POSITION", g.positions(kQuad)}}}, {"mode", 1}}});
+  const std::string p = tmp_path("lines.glb");
+  g.write_glb(p);
+  expect_input_error(p, {"meshes", "no triangle mesh"}, "only lines");
+}
+
+// ================================================================================================
+// Writing
+// ================================================================================================
+
+TEST(GltfIo, RiggedFaceReadsBack) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g), quad_primitive(g)});
+  g.mesh_node("teeth", {quad_primitive(g)}, {{"translation", {0, 0, -1}}});
+  const std::string in = tmp_path("rig_in.glb");
+  g.write_glb(in);
+  FaceScene f = load_face(in, {"face"});
+  FaceRig rig = test_rig(f, 7);
+  for (const std::string name : {"rig_out.glb", "rig_out.gltf"}) {
+    const std::string out = tmp_path(name);
+    write_rigged_face(f, rig, out);
+    SkinnedMesh s = load_skinned(out, 8);
+    ASSERT_EQ(s.mesh.positions.size(), 8u) << name << ": vertex count kept";
+    EXPECT_EQ(s.mesh.positions, f.mesh.positions) << name << ": positions and order unchanged";
+    EXPECT_EQ(s.mesh.triangles, f.mesh.triangles) << name << ": triangles unchanged";
+    EXPECT_EQ(s.joint_names, rig.joint_names) << name << ": joint names in rig order";
+    EXPECT_EQ(s.joint_parents, rig.joint_parents) << name << ": joint parents";
+    for (size_t j = 0; j < 8; ++j)
+      EXPECT_LT(glm::length(s.joint_positions[j] - rig.joint_positions[j]), 1e-6f) << name << ": joint " << j << " position";
+    ASSERT_EQ(s.weights.size(), 8u * 8u) << name << ": dense weights";
+    for (size_t v = 0; v < 8; ++v)
+      for (size_t j = 0; j < 8; ++j) {
+        float want = 0.0f;
+        for (int k = 0; k < 4; ++k)
+          if (rig.joints[v][k] == j) want += rig.weights[v][k];
+        EXPECT_EQ(s.weights[v * 8 + j], want) << name << ": weight of vertex " << v << " joint " << j;
+      }
+    EXPECT_VALID(out);
+    // The other mesh is kept.
+    FaceScene teeth = load_face(out, {"teeth"});
+    EXPECT_EQ(teeth.mesh.positions[0], glm::vec3(0, 0, -1)) << name << ": other mesh and its node kept";
+  }
+  EXPECT_TRUE(exists(tmp_path("rig_out.bin"))) << ".gltf output has <stem>.bin beside it";
+  json gltf = json::parse(read_file(tmp_path("rig_out.gltf")));
+  EXPECT_EQ(gltf["buffers"].size(), 1u) << "one buffer";
+  EXPECT_EQ(gltf["buffers"][0]["uri"], "rig_out.bin") << "buffer uri";
+}
+
+TEST(GltfIo, RiggedNestedFaceIsBakedToTheRoot) {
+  Gltf g;
+  const float s = std::sqrt(0.5f);
+  g.mesh_node("face", {quad_primitive(g)}, {{"rotation", {0, 0, s, s}}, {"scale", {2, -2, 2}}});
+  g.doc["nodes"].push_back({{"name", "head"}, {"translation", {1, 2, 3}}, {"children", {0}}});
+  g.doc["scenes"][0]["nodes"] = {1};
+  const std::string in = tmp_path("nested_rig_in.gltf");
+  g.write_gltf(in, "nested_rig_in.bin");
+  FaceScene f = load_face(in);
+  const std::string out = tmp_path("nested_rig_out.glb");
+  write_rigged_face(f, test_rig(f, 3), out);
+  SkinnedMesh sk = load_skinned(out, 4);
+  for (size_t i = 0; i < 4; ++i)
+    EXPECT_LT(glm::length(sk.mesh.positions[i] - f.mesh.positions[i]), 1e-6f) << "world position of vertex " << i;
+  FaceScene again = load_face(out);
+  EXPECT_EQ(again.world, glm::mat4(1.0f)) << "the skinned mesh node has no transform";
+  for (size_t i = 0; i < 4; ++i)
+    EXPECT_LT(glm::length(again.mesh.normals[i] - f.mesh.normals[i]), 1e-6f) << "normal " << i << " (mirrored transform)";
+  for (size_t t = 0; t < again.mesh.triangles.size(); ++t) {  // winding still gives the same facing
+    const glm::uvec3 tri = again.mesh.triangles[t];
+    glm::vec3 n = glm::cross(again.mesh.positions[tri.y] - again.mesh.positions[tri.x], again.mesh.positions[tri.z] - again.mesh.positions[tri.x]);
+    EXPECT_GT(glm::dot(n, f.mesh.normals[tri.x]), 0.0f) << "triangle " << t << " faces along its normals";
+  }
+  EXPECT_VALID(out);
+}
+
+// Valid 1 x 1 RGB PNGs (two pixel colours).
+const std::string kPngA(
+    "\x89\x50\x4e\x47\x0d\x0a\x1a\x0a\x00\x00\x00\x0d\x49\x48\x44\x52\x00\x00\x00\x01\x00\x00\x00\x01\x08\x02\x00\x00"
+    "\x00\x90\x77\x53\xde\x00\x00\x00\x0c\x49\x44\x41\x54\x78\x9c\x63\x10\x50\x30\x00\x00\x00\xa4\x00\x61\x34\x66\x7d"
+    "\x72\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82", 69);
+const std::string kPngB(
+    "\x89\x50\x4e\x47\x0d\x0a\x1a\x0a\x00\x00\x00\x0d\x49\x48\x44\x52\x00\x00\x00\x01\x00\x00\x00\x01\x08\x02\x00\x00"
+    "\x00\x90\x77\x53\xde\x00\x00\x00\x0c\x49\x44\x41\x54\x78\x9c\x63\x58\xb0\xe1\x00\x00\x04\x04\x02\x11\xeb\x61\x28"
+    "\x74\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82", 69);
+
+TEST(GltfIo, ImagesAreKeptByteIdentical) {
+  // Three images: in a bufferView, an external file beside the .gltf, a data URI. All must come
+  // out byte-identical (never re-encoded), embedded in the output, in whatever directory it is.
+  Gltf g;
+  json prim = quad_primitive(g);
+  prim["attributes"]["TEXCOORD_0"] = g.accessor(bytes_of(std::vector<float>{0, 0, 1, 0, 1, 1, 0, 1}), kFloat, "VEC2", 4);
+  prim["material"] = 0;
+  g.mesh_node("face", {prim});
+  g.doc["materials"] = {{{"name", "skin"},
+                         {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}},
+                         {"occlusionTexture", {{"index", 1}}},
+                         {"emissiveTexture", {{"index", 2}}},
+                         {"emissiveFactor", {1, 1, 1}}}};
+  g.doc["samplers"] = {{{"magFilter", 9729}}};
+  g.doc["textures"] = {{{"source", 0}, {"sampler", 0}}, {{"source", 1}}, {{"source", 2}}};
+  g.doc["images"] = {{{"bufferView", g.view(kPngA)}, {"mimeType", "image/png"}},
+                     {{"uri", "tex%20external.png"}},
+                     {{"uri", "data:image/png;base64," + base64(kPngA)}}};
+  mkdir(tmp_path("tex").c_str(), 0755);
+  write_file_atomic(tmp_path("tex/tex external.png"), kPngB);
+  const std::string in = tmp_path("tex/tex_in.gltf");
+  g.write_gltf(in, "tex_in.bin");
+  FaceScene f = load_face(in);
+  const std::vector<std::string> want = {kPngA, kPngB, kPngA};
+  const std::string out = tmp_path("tex_out.glb");
+  write_unchanged(f, out);
+  Glb glb = read_glb(out);
+  ASSERT_EQ(glb.doc["images"].size(), 3u) << "three images";
+  for (size_t i = 0; i < 3; ++i) {
+    const json& img = glb.doc["images"][i];
+    ASSERT_TRUE(img.contains("bufferView")) << "image " << i << " embedded in the GLB";
+    EXPECT_FALSE(img.contains("uri")) << "image " << i << " has no URI left";
+    EXPECT_EQ(img["mimeType"], "image/png") << "image " << i << " mime type";
+    const json& v = glb.doc["bufferViews"][img["bufferView"].get<size_t>()];
+    EXPECT_EQ(glb.bin.substr(v.value("byteOffset", size_t(0)), v["byteLength"].get<size_t>()), want[i])
+        << "image " << i << " bytes unchanged";
+  }
+  EXPECT_EQ(glb.doc["materials"][0]["name"], "skin") << "material kept";
+  EXPECT_EQ(glb.doc["textures"][0]["sampler"], 0) << "texture sampler kept";
+  EXPECT_VALID(out);
+  // .gltf output in another directory: the images are in its .bin.
+  const std::string out2 = tmp_path("tex_out.gltf");
+  write_unchanged(f, out2);
+  json doc = json::parse(read_file(out2));
+  for (size_t i = 0; i < 3; ++i) EXPECT_TRUE(doc["images"][i].contains("bufferView")) << "image " << i << " in the .bin";
+  EXPECT_VALID(out2);
+}
+
+TEST(GltfIo, OutputIsDeterministic) {
+  const std::string in = tmp_path("det_in.glb");
+  two_meshes().write_glb(in);
+  FaceScene f = load_face(in);
+  FaceRig rig = test_rig(f, 2);
+  write_rigged_face(f, rig, tmp_path("det1.glb"));
+  write_rigged_face(f, rig, tmp_path("det2.glb"));
+  EXPECT_EQ(read_file(tmp_path("det1.glb")), read_file(tmp_path("det2.glb"))) << "same input, same bytes";
+  FaceScene again = load_face(in);
+  write_rigged_face(again, rig, tmp_path("det3.glb"));
+  EXPECT_EQ(read_file(tmp_path("det1.glb")), read_file(tmp_path("det3.glb"))) << "same bytes after a reload";
+}
+
+TEST(GltfIo, UnchangedWriteKeepsGeometry) {
+  const std::string in = tmp_path("unchanged_in.glb");
+  two_meshes().write_glb(in);
+  FaceScene f = load_face(in);
+  for (const std::string name : {"unchanged_out.glb", "unchanged_out.gltf"}) {
+    write_unchanged(f, tmp_path(name));
+    FaceScene g = load_face(tmp_path(name));
+    EXPECT_EQ(g.mesh.positions, f.mesh.positions) << name << ": positions";
+    EXPECT_EQ(g.mesh.triangles, f.mesh.triangles) << name << ": triangles";
+    EXPECT_VALID(tmp_path(name));
+  }
+}
+
+TEST(GltfIo, OutputErrors) {
+  const std::string in = tmp_path("outerr_in.glb");
+  quad_gltf().write_glb(in);
+  FaceScene f = load_face(in);
+  const std::string missing_dir = tmp_path("no/such/dir/out.glb");
+  Error e = error_of([&] { write_unchanged(f, missing_dir); }, "non-existent directory");
+  EXPECT_EQ(e.code(), ExitCode::output) << e.what();
+  EXPECT_FALSE(exists(missing_dir)) << "no file left";
+  const std::string missing_gltf = tmp_path("no/such/dir/out.gltf");
+  e = error_of([&] { write_rigged_face(f, test_rig(f, 1), missing_gltf); }, "non-existent directory (.gltf)");
+  EXPECT_EQ(e.code(), ExitCode::output) << e.what();
+  EXPECT_FALSE(exists(tmp_path("no/such/dir/out.bin"))) << "no .bin left";
+  e = error_of([&] { write_unchanged(f, tmp_path("out.obj")); }, "unknown extension");
+  EXPECT_EQ(e.code(), ExitCode::usage) << e.what();
+  EXPECT_NE(std::string(e.what()).find(".glb"), std::string::npos) << "says what is accepted: " << e.what();
+  EXPECT_FALSE(exists(tmp_path("out.obj"))) << "nothing written";
+}
+
+TEST(GltfIo, LoadSkinnedErrors) {
+  const std::string p = tmp_path("unskinned.glb");
+  quad_gltf().write_glb(p);
+  Error e = error_of([&] { load_skinned(p); }, "no skin");
+  EXPECT_EQ(e.field(), "skins") << e.what();
+  FaceScene f = load_face(p);
+  write_rigged_face(f, test_rig(f, 1), tmp_path("skinned4.glb"));
+  e = error_of([&] { load_skinned(tmp_path("skinned4.glb"), 5); }, "vertex count mismatch");
+  EXPECT_NE(std::string(e.what()).find("4"), std::string::npos) << "lists the seen vertex counts: " << e.what();
+}
+
+// ================================================================================================
+// Maskle
+// ================================================================================================
+
+// A 4 x 3 quad grid with a bump, 8 joints (root + 7), rows with 1 to 6 non-zero weights (two
+// JOINTS/WEIGHTS sets).
+Maskle test_maskle() {
+  Maskle m;
+  m.name = "test_mask";
+  const int nx = 4, ny = 3;
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) m.positions.push_back({0.02f * i - 0.04f, 0.03f * j - 0.045f, 0.01f * float(i % 2 + j % 2)});
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      uint32_t a = uint32_t(j * (nx + 1) + i);
+      if ((i + j) % 3 == 0) {
+        m.faces.push_back({a, a + 1, a + nx + 2});
+        m.faces.push_back({a, a + nx + 2, a + nx + 1});
+      } else {
+        m.faces.push_back({a, a + 1, a + nx + 2, a + nx + 1});
+      }
+    }
+  m.triangles = triangulate_faces(m.faces);
+  m.joint_names = {"rest", "upper_lip", "lower_lip", "mouth_corner_L", "mouth_corner_R", "brow_L", "brow_R", "jaw"};
+  m.joint_parents = {-1, 0, 0, 0, 0, 0, 0, 0};
+  const uint32_t V = m.vertex_count(), J = m.joint_count();
+  m.weights.assign(size_t(V) * J, 0.0f);
+  for (uint32_t v = 0; v < V; ++v) {
+    const uint32_t n = 1 + v % 6;
+    std::vector<float> raw(J, 0.0f);
+    for (uint32_t k = 0; k < n; ++k) raw[(v + 3 * k) % J] += float(k + 1);
+    float sum = 0.0f;
+    for (float r : raw) sum += r;
+    for (uint32_t j = 0; j < J; ++j) m.weights[size_t(v) * J + j] = raw[j] / sum;
+  }
+  m.landmarks = {5, 9, 7, 12, 17, 2, 15, 16, 18, 19};
+  m.tongue = {11, 12, 13};
+  for (uint32_t j = 0; j < J; ++j)
+    m.anchors.push_back({j % uint32_t(m.triangles.size()), glm::vec3(0.2f, 0.3f, 0.5f), glm::vec3(0.1f * j, -0.2f, 0.3f)});
+  return m;
+}
+
+TEST(GltfIo, MaskleRoundTrip) {
+  const Maskle m = test_maskle();
+  for (const std::string name : {"mask.glb", "mask.gltf"}) {
+    const std::string p = tmp_path(name);
+    write_maskle(m, p);
+    Maskle r = load_maskle(p);
+    EXPECT_EQ(r.name, m.name) << name << ": name";
+    EXPECT_EQ(r.positions, m.positions) << name << ": positions float-exact";
+    EXPECT_EQ(r.faces, m.faces) << name << ": faces";
+    EXPECT_EQ(r.triangles, m.triangles) << name << ": triangles";
+    EXPECT_EQ(r.joint_names, m.joint_names) << name << ": joint names";
+    EXPECT_EQ(r.joint_parents, m.joint_parents) << name << ": joint parents";
+    EXPECT_EQ(r.landmarks, m.landmarks) << name << ": landmarks";
+    EXPECT_EQ(r.tongue, m.tongue) << name << ": tongue";
+    ASSERT_EQ(r.anchors.size(), m.anchors.size()) << name << ": anchors";
+    for (size_t j = 0; j < m.anchors.size(); ++j) {
+      EXPECT_EQ(r.anchors[j].triangle, m.anchors[j].triangle) << name << ": anchor " << j << " triangle";
+      EXPECT_EQ(r.anchors[j].barycentric, m.anchors[j].barycentric) << name << ": anchor " << j << " barycentric";
+      EXPECT_EQ(r.anchors[j].offset, m.anchors[j].offset) << name << ": anchor " << j << " offset";
+    }
+    ASSERT_EQ(r.weights.size(), m.weights.size()) << name << ": weights size";
+    for (size_t i = 0; i < m.weights.size(); ++i) EXPECT_NEAR(r.weights[i], m.weights[i], 1e-6) << name << ": weight " << i;
+    EXPECT_VALID(p);
+  }
+  Glb glb = read_glb(tmp_path("mask.glb"));
+  const json& attrs = glb.doc["meshes"][0]["primitives"][0]["attributes"];
+  EXPECT_TRUE(attrs.contains("JOINTS_1") && attrs.contains("WEIGHTS_1")) << "6 influences need two sets";
+  EXPECT_FALSE(attrs.contains("JOINTS_2")) << "and no more";
+  EXPECT_EQ(glb.doc["nodes"][0]["skin"], 0) << "node 0 is the skinned mask";
+  // The joints sit at the anchors' positions.
+  SkinnedMesh s = load_skinned(tmp_path("mask.glb"));
+  MarkerPoints pts;
+  for (int k = 0; k < marker_count; ++k) pts[size_t(k)] = m.positions[m.landmarks[size_t(k)]];
+  for (uint32_t j = 0; j < m.joint_count(); ++j)
+    EXPECT_LT(glm::length(s.joint_positions[j] - anchor_position(m.anchors[j], m.positions, m.triangles, face_frame(pts).size)), 1e-6f)
+        << "joint " << j << " at its anchor";
+}
+
+TEST(GltfIo, MaskleErrors) {
+  const std::string p = tmp_path("mask_noskin.glb");
+  quad_gltf().write_glb(p);
+  Error e = error_of([&] { load_maskle(p); }, "no skin");
+  EXPECT_EQ(e.code(), ExitCode::input) << e.what();
+  EXPECT_NE(std::string(e.what()).find("skin"), std::string::npos) << "mentions the skin: " << e.what();
+
+  // Remove one landmark and one anchor from a valid file.
+  write_maskle(test_maskle(), tmp_path("mask_ok.gltf"));
+  json doc = json::parse(read_file(tmp_path("mask_ok.gltf")));
+  json broken = doc;
+  broken["nodes"][0]["extras"]["maskle"]["landmarks"].erase("eye_left_inner");
+  write_file_atomic(tmp_path("mask_ok.gltf"), broken.dump());
+  e = error_of([&] { load_maskle(tmp_path("mask_ok.gltf")); }, "missing landmark");
+  EXPECT_EQ(e.field(), "extras.maskle.landmarks.eye_left_inner") << e.what();
+  broken = doc;
+  broken["nodes"][0]["extras"]["maskle"]["anchors"].erase("jaw");
+  write_file_atomic(tmp_path("mask_ok.gltf"), broken.dump());
+  e = error_of([&] { load_maskle(tmp_path("mask_ok.gltf")); }, "missing anchor");
+  EXPECT_EQ(e.field(), "extras.maskle.anchors.jaw") << e.what();
+  broken = doc;
+  broken["nodes"][0]["extras"]["maskle"]["tongue"][0] = 1000;
+  write_file_atomic(tmp_path("mask_ok.gltf"), broken.dump());
+  e = error_of([&] { load_maskle(tmp_path("mask_ok.gltf")); }, "tongue index out of range");
+  EXPECT_EQ(e.field(), "extras.maskle.tongue[0]") << e.what();
+  broken = doc;
+  broken["nodes"][0].erase("extras");
+  write_file_atomic(tmp_path("mask_ok.gltf"), broken.dump());
+  e = error_of([&] { load_maskle(tmp_path("mask_ok.gltf")); }, "no extras");
+  EXPECT_EQ(e.field(), "extras.maskle") << e.what();
+}
+
+// ================================================================================================
+// The benchmark faces
+// ================================================================================================
+
+std::string bench_face(const std::string& c) { return "/work/shared/bench/cases/" + c + "/face.glb"; }
+
+TEST(GltfIo, BenchMakeHumanNeutral) {
+  const std::string p = bench_face("mh_neutral");
+  if (!exists(p)) GTEST_SKIP() << p << " not present";
+  FaceScene f = load_face(p);
+  EXPECT_EQ(f.mesh.positions.size(), 4491u) << "vertices";
+  EXPECT_EQ(f.mesh.triangles.size(), 8924u) << "triangles";
+  EXPECT_TRUE(f.normals_from_file) << "NORMAL present";
+  EXPECT_TRUE(f.warnings.empty()) << "single mesh";
+  const std::string out = tmp_path("mh_neutral_rigged.glb");
+  write_rigged_face(f, test_rig(f, 7), out);
+  SkinnedMesh s = load_skinned(out, 4491);
+  EXPECT_EQ(s.mesh.positions, f.mesh.positions) << "positions unchanged";
+  EXPECT_VALID(out);
+  write_unchanged(f, tmp_path("mh_neutral_unchanged.glb"));
+  EXPECT_VALID(tmp_path("mh_neutral_unchanged.glb"));
+  // The gold file reads back as a skinned mesh of the same face.
+  SkinnedMesh gold = load_skinned("/work/shared/bench/cases/mh_neutral/gold.glb", 4491);
+  EXPECT_EQ(gold.mesh.positions, f.mesh.positions) << "gold: same vertices";
+  ASSERT_EQ(gold.joint_names.size(), 8u) << "gold: 8 joints";
+  EXPECT_EQ(gold.joint_names[0], "rest") << "gold: root";
+  EXPECT_EQ(gold.joint_names[7], "jaw") << "gold: last joint";
+  EXPECT_EQ(gold.joint_parents, (std::vector<int>{-1, 0, 0, 0, 0, 0, 0, 0})) << "gold: parents";
+  for (size_t v = 0; v < 4491; v += 97) {
+    float sum = 0.0f;
+    for (size_t j = 0; j < 8; ++j) sum += gold.weights[v * 8 + j];
+    EXPECT_NEAR(sum, 1.0f, 1e-6f) << "gold: row " << v << " sums to 1";
+  }
+}
+
+TEST(GltfIo, BenchBentoPicksNodeZero) {
+  const std::string p = bench_face("bento_ruth2");
+  if (!exists(p)) GTEST_SKIP() << p << " not present";
+  FaceScene f = load_face(p);
+  EXPECT_EQ(f.node, 0) << "node 0 'face'";
+  EXPECT_EQ(f.mesh_name, "face") << "mesh name";
+  EXPECT_EQ(f.mesh.positions.size(), 1396u) << "vertices";
+  EXPECT_EQ(f.warnings.size(), 1u) << "mouth_interior is a second triangle mesh";
+  const std::string out = tmp_path("bento_rigged.gltf");
+  write_rigged_face(f, test_rig(f, 7), out);
+  SkinnedMesh s = load_skinned(out, 1396);
+  EXPECT_EQ(s.mesh.positions, f.mesh.positions) << "positions unchanged";
+  EXPECT_EQ(load_face(out, {"mouth_interior"}).mesh.positions.size(), 133u) << "mouth_interior kept";
+  EXPECT_VALID(out);
+  write_rigged_face(f, test_rig(f, 7), tmp_path("bento_rigged.glb"));
+  EXPECT_VALID(tmp_path("bento_rigged.glb"));
+}
+
+}  // namespace
+}  // namespace maskle

@@ -1,0 +1,101 @@
+#include "maskle/transfer.h"
+
+#include <gtest/gtest.h>
+
+#include "helpers.h"
+#include "maskle/raycast.h"
+#include "maskle/spatial.h"
+
+using namespace maskle;
+
+namespace {
+
+// Weights of the test mask: joint 1 linear in x, joint 2 linear in y, the root the remainder.
+float linear_weight(const glm::vec3& p, uint32_t j) { return j == 1 ? 0.3f * (p.x + 0.25f) : 0.3f * (p.y + 0.25f); }
+
+// A mask over [-0.25, 1.25]^2 at z = 0 (vertices every 0.25) weighted by linear_weight. The test
+// faces lie over [0, 1]^2, inside the mask's border, where rays meet its interior.
+Maskle linear_mask() {
+  TriMesh g = test::grid(6, 6, -0.25f, 1.25f, -0.25f, 1.25f, 0.0f);
+  MarkerIndices lm;
+  for (int k = 0; k < marker_count; ++k) lm[k] = uint32_t(k);
+  return test::maskle_from_mesh(g, {"a", "b"}, linear_weight, lm);
+}
+
+struct TransferRun {
+  std::vector<float> w;
+  TransferStats stats;
+};
+
+TransferRun run(const TriMesh& face, const Maskle& m, TransferOptions o) {
+  RayCaster rays(m.positions, m.triangles);
+  TriangleTree tree(m.positions, m.triangles);
+  TransferRun r;
+  r.w = transfer_weights(face, m, m.positions, rays, tree, 1.0f, o, &r.stats);
+  return r;
+}
+
+}  // namespace
+
+TEST(Transfer, ReproducesTheMaskWeightsAtItsVerticesAndSumsToOne) {
+  Maskle m = linear_mask();
+  for (Interpolation interp : {Interpolation::barycentric, Interpolation::shepard}) {
+    TriMesh face = test::grid(4, 4, 0, 1, 0, 1, 0.02f);  // the mask's vertices, 2 cm in front
+    TransferOptions o;
+    o.interpolation = interp;
+    o.sphere_scale = 1.5f;
+    TransferRun r = run(face, m, o);
+    EXPECT_EQ(r.stats.ray_hits, face.positions.size()) << "every vertex hits the mask";
+    for (size_t v = 0; v < face.positions.size(); ++v) {
+      float sum = 0.0f;
+      const glm::vec3 at(face.positions[v].x, face.positions[v].y, 0.0f);  // the mask vertex it lies on
+      const float expected[3] = {1.0f - linear_weight(at, 1) - linear_weight(at, 2), linear_weight(at, 1), linear_weight(at, 2)};
+      for (uint32_t j = 0; j < 3; ++j) {
+        EXPECT_NEAR(r.w[v * 3 + j], expected[j], 1e-5f) << "vertex " << v << " joint " << j;
+        sum += r.w[v * 3 + j];
+      }
+      EXPECT_NEAR(sum, 1.0f, 1e-6f) << "row " << v << " sums to one";
+    }
+  }
+}
+
+TEST(Transfer, InterpolatesBetweenVerticesAndCastsBothWays) {
+  Maskle m = linear_mask();
+  TriMesh face = test::grid(7, 7, 0.05f, 0.95f, 0.05f, 0.95f, -0.03f);  // behind the mask: the -normal ray hits
+  TransferOptions o;
+  o.sphere_scale = 1.5f;
+  TransferRun r = run(face, m, o);
+  EXPECT_EQ(r.stats.ray_hits, face.positions.size());
+  for (size_t v = 0; v < face.positions.size(); ++v)
+    EXPECT_NEAR(r.w[v * 3 + 1], linear_weight(face.positions[v], 1), 1e-5f) << "barycentric reproduces a linear field, vertex " << v;
+}
+
+TEST(Transfer, VerticesWithoutAHitStayOnTheRoot) {
+  Maskle m = linear_mask();
+  TriMesh face = test::grid(2, 2, 3, 4, 3, 4, 0.0f);  // beside the mask: outside the sphere
+  TransferRun r = run(face, m, TransferOptions{});
+  for (size_t v = 0; v < face.positions.size(); ++v) EXPECT_EQ(r.w[v * 3], 1.0f) << "vertex " << v << " on the root";
+  EXPECT_EQ(r.stats.ray_hits, 0u);
+  EXPECT_EQ(r.stats.unweighted, face.positions.size());
+}
+
+TEST(Transfer, RobustFallbackAndInpainting) {
+  Maskle m = linear_mask();
+  // A face grid a bit larger than the mask: border vertices' rays miss.
+  TriMesh face = test::grid(16, 16, -0.4f, 1.4f, -0.4f, 1.4f, 0.01f);
+  TransferOptions o;
+  o.sphere_scale = 2.0f;
+  o.min_normal_dot = 0.5f;
+  o.closest_fallback = true;
+  o.fallback_distance = 0.05f;
+  o.inpaint = true;
+  o.inpaint_distance = 0.2f;
+  TransferRun r = run(face, m, o);
+  EXPECT_GT(r.stats.ray_hits, 0u);
+  EXPECT_GT(r.stats.fallback_hits + r.stats.inpainted, 0u) << "the border is filled";
+  for (size_t v = 0; v < face.positions.size(); ++v) {
+    float sum = r.w[v * 3] + r.w[v * 3 + 1] + r.w[v * 3 + 2];
+    EXPECT_NEAR(sum, 1.0f, 1e-5f) << "row " << v;
+    for (int j = 0; j < 3; ++j) EXPECT_GE(r.w[v * 3 + j], 0.0f) << "row " << v;
+  }
+}

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Installs what maskle needs on Debian 12 (as root), only what is missing: the build tools and
+# libraries from Debian's packages, and the test clients (Khronos glTF-Validator) from npm into
+# tests/e2e/node_modules. Safe to run again.
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+
+packages=(cmake g++ make pkg-config libtinygltf-dev libglm-dev libembree-dev libcgal-dev nlohmann-json3-dev
+          libcli11-dev libeigen3-dev libtbb-dev libstb-dev libgtest-dev libbenchmark-dev python3-numpy nodejs npm)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "install-deps: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# Test clients from npm (versions pinned in tests/e2e/package.json).
+if [ ! -d "$here/tests/e2e/node_modules/gltf-validator" ]; then
+  echo "install-deps: npm install in tests/e2e"
+  (cd "$here/tests/e2e" && npm install --no-audit --no-fund --loglevel=error >/dev/null)
+fi
