@@ -7,6 +7,7 @@ if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
 endif()
 option(MASKLE_BUILD_TESTS "Build the tests" ${MASKLE_TOP_LEVEL})
 option(MASKLE_BUILD_BENCH "Build the Google Benchmark stage benchmarks" ${MASKLE_TOP_LEVEL})
+option(MASKLE_BUILD_FUZZ "Build the libFuzzer targets (clang only; tests/fuzz)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -43,6 +44,8 @@ add_library(maskle_core STATIC
   src/fit.cpp
   src/compare.cpp
   src/bake.cpp
+  src/batch.cpp
+  src/preview.cpp
 )
 add_library(maskle::core ALIAS maskle_core)
 target_compile_features(maskle_core PUBLIC cxx_std_17)
@@ -62,6 +65,8 @@ add_executable(maskle
   src/cli/cmd_fit.cpp
   src/cli/cmd_compare.cpp
   src/cli/cmd_bake.cpp
+  src/cli/cmd_batch.cpp
+  src/cli/cmd_preview.cpp
 )
 target_link_libraries(maskle PRIVATE maskle::core CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(maskle PRIVATE MASKLE_VERSION="${PROJECT_VERSION}"
@@ -90,4 +95,7 @@ if(MASKLE_BUILD_BENCH)
   if(benchmark_FOUND)
     add_subdirectory(bench)
   endif()
+endif()
+if(MASKLE_BUILD_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -102,3 +102,25 @@ CompareResult compare_skins(const SkinnedMesh& gold, const SkinnedMesh& result, 
 }
 
 }  // namespace maskle
+
+#include <cstring>
+
+#include "maskle/file_util.h"
+
+namespace maskle {
+
+void use_gold_weights_f32(SkinnedMesh& gold, const std::string& path) {
+  const std::string data = read_file(path);
+  const size_t nv = gold.mesh.positions.size();
+  if (data.size() != nv * 8 * sizeof(float))
+    throw input_error(path, "", "has " + std::to_string(data.size()) + " bytes; expected " + std::to_string(nv) +
+                                    " rows x 8 float32 columns for the gold mesh");
+  gold.weights.resize(nv * 8);
+  std::memcpy(gold.weights.data(), data.data(), data.size());  // little-endian hosts (x86-64, arm64)
+  gold.joint_names = {"rest"};
+  for (const std::string& f : facial_bone_names()) gold.joint_names.push_back(f);
+  gold.joint_parents = {-1, 0, 0, 0, 0, 0, 0, 0};
+  gold.joint_positions.assign(8, glm::vec3(0.0f));
+}
+
+}  // namespace maskle

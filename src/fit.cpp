@@ -6,11 +6,10 @@
 #include <algorithm>
 #include <chrono>
 #include <memory>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 
 #include <glm/geometric.hpp>
+#include <tbb/parallel_for.h>
 
 #include "maskle/bones.h"
 #include "maskle/error.h"
@@ -40,7 +39,7 @@ FitOptions fit_options_for(Method method) {
     o.transfer_options.fallback_distance = 0.05f;
     o.transfer_options.inpaint = true;
     o.transfer_options.inpaint_distance = 0.15f;
-    o.smooth.iterations = 1;
+    o.smooth.iterations = 0;  // the baked weights are already smooth; smoothing blurs the lip borders
   }
   return o;
 }
@@ -72,6 +71,75 @@ MarkerPoints marker_points(const std::vector<glm::vec3>& positions, const Marker
   return p;
 }
 
+// The part of the welded face that the weights can reach: the vertices inside the transfer's
+// sphere (as transfer_weights tests them) grown by `rings` edge rings, every triangle touching
+// them and those triangles' corners, in the face's vertex order (so neighbour lists keep their
+// order and every sum its terms' order). Every vertex outside stays on the root joint: transfer
+// and smoothing on this part give the same rows as on the whole face, bit for bit (smoothing
+// changes a row only next to a row that is not pure root; see docs/performance.md).
+struct Region {
+  TriMesh mesh;                 // positions and normals copied from the face, triangles re-indexed
+  std::vector<uint32_t> index;  // #V (welded) -> vertex of `mesh`, or `none`
+  static constexpr uint32_t none = ~0u;
+};
+
+Region weight_region(const TriMesh& face, const Ball& sphere, int rings) {
+  const size_t nv = face.positions.size();
+  std::vector<uint8_t> core(nv, 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t v = r.begin(); v != r.end(); ++v) core[v] = !(glm::length(face.positions[v] - sphere.centre) > sphere.radius);
+  });
+  for (int it = 0; it < rings; ++it) {  // one edge ring per sweep (marks 2 = added in this sweep)
+    for (const glm::uvec3& t : face.triangles)
+      if (core[t.x] == 1 || core[t.y] == 1 || core[t.z] == 1)
+        for (int k = 0; k < 3; ++k)
+          if (!core[t[k]]) core[t[k]] = 2;
+    for (uint8_t& c : core) c = c ? 1 : 0;
+  }
+  Region out;
+  out.index.assign(nv, Region::none);
+  std::vector<uint8_t> used(core);
+  size_t nt = 0;
+  for (const glm::uvec3& t : face.triangles)
+    if (core[t.x] || core[t.y] || core[t.z]) {
+      used[t.x] = used[t.y] = used[t.z] = 1;
+      ++nt;
+    }
+  uint32_t n = 0;
+  for (size_t v = 0; v < nv; ++v)
+    if (used[v]) out.index[v] = n++;
+  out.mesh.positions.resize(n);
+  out.mesh.normals.resize(n);
+  for (size_t v = 0; v < nv; ++v)
+    if (used[v]) {
+      out.mesh.positions[out.index[v]] = face.positions[v];
+      out.mesh.normals[out.index[v]] = face.normals[v];
+    }
+  out.mesh.triangles.reserve(nt);
+  for (const glm::uvec3& t : face.triangles)
+    if (core[t.x] || core[t.y] || core[t.z])
+      out.mesh.triangles.emplace_back(out.index[t.x], out.index[t.y], out.index[t.z]);
+  return out;
+}
+
+// How far (face-size units) the face tree's queries reach from the mask's placed vertices: the
+// registration's matching distance and its motion. Farther queries stay exact (spatial.h).
+constexpr float reach = 0.25f;
+
+// The mask's vertices where placement puts them on the face (placement without the face: the
+// rotation, scale and translation do not depend on it) and, for a placement in front, copies
+// moved back along the tongue every `reach` up to the front offset and a step more.
+std::vector<glm::vec3> mask_reach(const Maskle& maskle, const MarkerPoints& points, const FaceFrame& frame,
+                                  const FitOptions& options) {
+  const Placement at_face = place_maskle(maskle, points, nullptr, options.placement);
+  const std::vector<glm::vec3> placed = placed_positions(maskle, at_face);
+  std::vector<glm::vec3> out = placed;
+  const float front = options.placement.front_offset;
+  for (int k = 1; front > 0.0f && float(k - 1) * reach <= front; ++k)
+    for (const glm::vec3& p : placed) out.push_back(p - float(k) * reach * frame.size * at_face.tongue_direction);
+  return out;
+}
+
 }  // namespace
 
 FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Maskle& maskle, FitOptions options,
@@ -98,11 +166,16 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
   check_marker_geometry(points, forward, face.path);
   const FaceFrame frame = face_frame(points);
 
+  // The face's tree is built once for the run, region first: the triangles near where the mask
+  // goes (placed on the face, and for a placement in front the way back to it), the rest only if
+  // a query reaches out there (spatial.h).
   std::unique_ptr<TriangleTree> face_tree;
   {
     StageTimer st(result.stages, progress, "face_tree");
-    face_tree = std::make_unique<TriangleTree>(mesh.positions, mesh.triangles);
+    face_tree = std::make_unique<TriangleTree>(mesh.positions, mesh.triangles,
+                                               mask_reach(maskle, points, frame, options), reach * frame.size);
     st.count("triangles", double(mesh.triangles.size()));
+    st.count("region_triangles", double(face_tree->region_triangles()));
   }
 
   std::vector<glm::vec3> fitted;
@@ -125,6 +198,7 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
     st.count("frozen", s.frozen);
     st.count("vertices", s.vertex_count);
     st.count("collision_queries", double(s.collision_queries));
+    st.count("face_tree_outside", face_tree->outside_built() ? 1.0 : 0.0);
     if (!s.converged)
       result.warnings.push_back("shrink: stopped at the iteration bound (" + std::to_string(s.iterations) + ") with " +
                                 std::to_string(s.vertex_count - s.frozen) + " of " + std::to_string(s.vertex_count) +
@@ -136,13 +210,10 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
     st.count("matched", s.matched);
     st.count("mean_distance_before", s.mean_distance_before);
     st.count("mean_distance_after", s.mean_distance_after);
+    st.count("face_tree_outside", face_tree->outside_built() ? 1.0 : 0.0);
   }
+  face_tree.reset();  // not needed any more
   result.fitted_mask = fitted;
-  if (const char* dump = std::getenv("MASKLE_DUMP_MASK")) {  // TEMP debug
-    FILE* f = std::fopen(dump, "w");
-    for (auto& p : fitted) std::fprintf(f, "%.7f %.7f %.7f\n", p.x, p.y, p.z);
-    std::fclose(f);
-  }
 
   // The fitted mask's own face size scales the joint anchors' offsets.
   MarkerPoints fitted_landmarks;
@@ -155,7 +226,10 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
     st.count("joints", nj);
   }
 
-  std::vector<float> w;
+  // Weights are computed on the part of the face they can reach (rows elsewhere stay root).
+  const int smooth_rings = std::max(0, options.smooth.iterations);
+  Region part;
+  std::vector<float> w;  // #part vertices x #J
   if (options.transfer == TransferKind::envelope) {
     StageTimer st(result.stages, progress, "envelope");
     std::vector<glm::vec3> tails(nj);
@@ -164,37 +238,74 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
       a.offset = glm::vec3(0.0f);
       tails[j] = anchor_position(a, fitted, maskle.triangles, fitted_size);
     }
-    w = envelope_weights(mesh.positions, joints, tails, frame.size, options.envelope);
-    st.count("vertices", mesh.positions.size());
+    part.mesh = std::move(mesh);  // the envelope weights every vertex
+    part.index.resize(weld.count);
+    for (uint32_t v = 0; v < weld.count; ++v) part.index[v] = v;
+    w = envelope_weights(part.mesh.positions, joints, tails, frame.size, options.envelope);
+    st.count("vertices", part.mesh.positions.size());
   } else {
     StageTimer st(result.stages, progress, "transfer");
+    // The mask's BVHs: built once per run.
     RayCaster rays(fitted, maskle.triangles);
     TriangleTree mask_tree(fitted, maskle.triangles);
+    const Ball sphere = bounding_ball(fitted);
+    part = weight_region(mesh, Ball{sphere.centre, sphere.radius * options.transfer_options.sphere_scale},
+                         smooth_rings);
+    mesh = TriMesh();  // the whole welded face is not needed any more
     TransferStats ts;
-    w = transfer_weights(mesh, maskle, fitted, rays, mask_tree, frame.size, options.transfer_options, &ts);
+    w = transfer_weights(part.mesh, maskle, fitted, rays, mask_tree, frame.size, options.transfer_options, &ts);
+    ts.unweighted += weld.count - uint32_t(part.mesh.positions.size());  // the root rows outside the part
     st.count("candidates", ts.candidates);
     st.count("ray_hits", ts.ray_hits);
     st.count("fallback_hits", ts.fallback_hits);
     st.count("inpainted", ts.inpainted);
     st.count("unweighted", ts.unweighted);
+    st.count("region_vertices", double(part.mesh.positions.size()));
     if (ts.ray_hits + ts.fallback_hits == 0)
       throw Error(ExitCode::fit, face.path, "transfer", "no face vertex received weights from the Maskle (check the markers)");
   }
 
   {
     StageTimer st(result.stages, progress, "smoothing");
-    Adjacency adj = vertex_adjacency(weld.count, mesh.triangles);
-    smooth_weights(w, nj, adj, options.smooth);
+    if (options.smooth.iterations > 0) {
+      Adjacency adj = vertex_adjacency(uint32_t(part.mesh.positions.size()), part.mesh.triangles);
+      smooth_weights(w, nj, adj, options.smooth);
+    }
     st.count("iterations", options.smooth.iterations);
   }
+  part.mesh = TriMesh();
 
   {
     StageTimer st(result.stages, progress, "skin");
     const size_t nv = face.mesh.positions.size();
-    result.dense_weights.resize(nv * nj);
-    for (size_t v = 0; v < nv; ++v)
-      std::copy_n(&w[size_t(weld.rep[v]) * nj], nj, &result.dense_weights[v * nj]);
-    limit_skin_weights(result.dense_weights, nj, result.rig.joints, result.rig.weights);
+    result.rig.joints.resize(nv);
+    result.rig.weights.resize(nv);
+    if (options.keep_dense_weights) result.dense_weights.assign(nv * nj, 0.0f);
+    // Rows outside the part are pure root (joint 0 weight 1, which limit_skin_weights keeps as
+    // is); the others are finished in blocks, in parallel (each row on its own: same result).
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
+      std::vector<float> dense;
+      std::vector<size_t> rows;
+      for (size_t v = r.begin(); v != r.end(); ++v) {
+        const uint32_t p = part.index[weld.rep[v]];
+        if (p == Region::none) {
+          result.rig.joints[v] = glm::u16vec4(0);
+          result.rig.weights[v] = glm::vec4(1, 0, 0, 0);
+          if (options.keep_dense_weights) result.dense_weights[v * nj] = 1.0f;
+          continue;
+        }
+        rows.push_back(v);
+        dense.insert(dense.end(), &w[size_t(p) * nj], &w[size_t(p) * nj] + nj);
+        if (options.keep_dense_weights) std::copy_n(&w[size_t(p) * nj], nj, &result.dense_weights[v * nj]);
+      }
+      std::vector<glm::u16vec4> jj;
+      std::vector<glm::vec4> ww;
+      limit_skin_weights(dense, nj, jj, ww);
+      for (size_t i = 0; i < rows.size(); ++i) {
+        result.rig.joints[rows[i]] = jj[i];
+        result.rig.weights[rows[i]] = ww[i];
+      }
+    });
     result.rig.joint_names = maskle.joint_names;
     result.rig.joint_parents = maskle.joint_parents;
     result.rig.joint_positions = joints;

@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -137,7 +138,8 @@ void check_structure(const Model& m, const std::string& file) {
     const tinygltf::BufferView& bv = m.bufferViews[i];
     if (bv.buffer < 0 || size_t(bv.buffer) >= m.buffers.size())
       throw input_error(file, indexed("bufferViews", i), "buffer " + std::to_string(bv.buffer) + " does not exist");
-    if (bv.byteOffset + bv.byteLength > m.buffers[size_t(bv.buffer)].data.size())
+    const size_t buffer_size = m.buffers[size_t(bv.buffer)].data.size();
+    if (bv.byteOffset > buffer_size || bv.byteLength > buffer_size - bv.byteOffset)
       throw input_error(file, indexed("bufferViews", i), "extends past the end of buffer " + std::to_string(bv.buffer));
   }
   std::vector<int> parent(m.nodes.size(), -1);
@@ -172,34 +174,111 @@ void check_structure(const Model& m, const std::string& file) {
     for (int n : m.scenes[s].nodes)
       if (n < 0 || size_t(n) >= m.nodes.size())
         throw input_error(file, indexed("scenes", s) + ".nodes", "node " + std::to_string(n) + " does not exist");
-  for (size_t s = 0; s < m.skins.size(); ++s)
+  for (size_t s = 0; s < m.skins.size(); ++s) {
+    if (m.skins[s].joints.empty()) throw input_error(file, indexed("skins", s) + ".joints", "is empty");
     for (int j : m.skins[s].joints)
       if (j < 0 || size_t(j) >= m.nodes.size())
         throw input_error(file, indexed("skins", s) + ".joints", "node " + std::to_string(j) + " does not exist");
+  }
 }
 
-// Parses a .glb (chapter 4, recognised by its magic) or a .gltf (JSON) file; external buffers and
-// images are resolved relative to the file's directory.
-Model read_model(const std::string& path) {
-  const std::string bytes = read_file(path);
+// Deepest nesting of arrays and objects in a JSON text (strings skipped). tinygltf converts
+// JSON values recursively, so a deeply nested `extras` would overflow the stack: refused first.
+size_t json_depth(const char* p, size_t n) {
+  size_t depth = 0, deepest = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < n; ++i) {
+    const char c = p[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      deepest = std::max(deepest, ++depth);
+    } else if ((c == ']' || c == '}') && depth > 0) {
+      --depth;
+    }
+  }
+  return deepest;
+}
+constexpr size_t kMaxJsonDepth = 256;
+
+uint32_t read_u32(const std::string& b, size_t at) {
+  uint32_t v;
+  std::memcpy(&v, b.data() + at, 4);
+  return v;  // GLB is little-endian (4.4); so are the platforms maskle builds on
+}
+
+// GLB container checks (chapter 4) with messages that say what is wrong: header, declared length
+// against the file size, chunk lengths, the JSON chunk first. Returns the JSON chunk's extent.
+std::pair<size_t, size_t> check_glb(const std::string& b, const std::string& file) {
+  if (b.size() < 20) throw input_error(file, "glb", "truncated: " + std::to_string(b.size()) + " bytes, shorter than a GLB header and one chunk");
+  const uint32_t version = read_u32(b, 4), length = read_u32(b, 8);
+  if (version != 2) throw input_error(file, "glb.version", "is " + std::to_string(version) + ", expected 2");
+  if (length > b.size())
+    throw input_error(file, "glb.length", "truncated: the header declares " + std::to_string(length) + " bytes, the file has " +
+                                              std::to_string(b.size()));
+  const uint32_t json_length = read_u32(b, 12);
+  if (read_u32(b, 16) != 0x4E4F534Au) throw input_error(file, "glb.chunks[0]", "the first chunk is not JSON");
+  if (uint64_t(json_length) + 20 > length)
+    throw input_error(file, "glb.chunks[0].chunkLength", "the JSON chunk extends past the end of the file");
+  size_t at = 20 + size_t(json_length);
+  at = (at + 3) / 4 * 4;
+  if (at + 8 <= length) {
+    const uint32_t bin_length = read_u32(b, at);
+    if (uint64_t(bin_length) + at + 8 > length)
+      throw input_error(file, "glb.chunks[1].chunkLength", "the BIN chunk extends past the end of the file (truncated?)");
+  }
+  return {20, size_t(json_length)};
+}
+
+// Parses a .glb (chapter 4, recognised by its magic) or a .gltf (JSON) text held in `bytes`.
+// External buffers and images are resolved relative to `base_dir`; with `allow_files` false
+// (loading from memory) a URI that is not a data URI is an error.
+Model parse_model(const std::string& bytes, const std::string& path, const std::string& base_dir, bool allow_files) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(keep_encoded_image, nullptr);
+  if (!allow_files) {
+    tinygltf::FsCallbacks fs{};
+    fs.FileExists = [](const std::string&, void*) { return false; };
+    fs.ExpandFilePath = [](const std::string& p, void*) { return p; };
+    fs.ReadWholeFile = [](std::vector<unsigned char>*, std::string* err, const std::string& p, void*) {
+      if (err) *err += "external file '" + p + "' cannot be read when loading from memory\n";
+      return false;
+    };
+    fs.WriteWholeFile = [](std::string*, const std::string&, const std::vector<unsigned char>&, void*) { return false; };
+    loader.SetFsCallbacks(fs);
+  }
   Model model;
   std::string err, warn;
   bool ok = false;
-  if (bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0) {
-    ok = loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
-                                     unsigned(bytes.size()), directory_of(path));
-  } else {
-    std::string::size_type first = bytes.find_first_not_of(" \t\r\n");
-    if (first == std::string::npos || bytes[first] != '{')
-      throw input_error(path, "", "not a glTF file (neither GLB nor glTF JSON)");
-    ok = loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(), unsigned(bytes.size()), directory_of(path));
+  try {
+    if (bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0) {
+      const std::pair<size_t, size_t> json = check_glb(bytes, path);
+      if (json_depth(bytes.data() + json.first, json.second) > kMaxJsonDepth)
+        throw input_error(path, "", "JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+      if (bytes.size() > std::numeric_limits<unsigned>::max()) throw input_error(path, "", "larger than 4 GiB");
+      ok = loader.LoadBinaryFromMemory(&model, &err, &warn, reinterpret_cast<const unsigned char*>(bytes.data()),
+                                       unsigned(bytes.size()), base_dir);
+    } else {
+      std::string::size_type first = bytes.find_first_not_of(" \t\r\n");
+      if (first == std::string::npos || bytes[first] != '{')
+        throw input_error(path, "", "not a glTF file (neither GLB nor glTF JSON)");
+      if (json_depth(bytes.data(), bytes.size()) > kMaxJsonDepth)
+        throw input_error(path, "", "JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+      if (bytes.size() > std::numeric_limits<unsigned>::max()) throw input_error(path, "", "larger than 4 GiB");
+      ok = loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(), unsigned(bytes.size()), base_dir);
+    }
+  } catch (const nlohmann::json::exception& e) {  // defensive: tinygltf catches its parser's own
+    throw input_error(path, "", std::string("invalid glTF JSON: ") + e.what());
   }
   if (!ok) throw input_error(path, "", "invalid glTF: " + first_line(err));
   check_structure(model, path);
   return model;
 }
+
+Model read_model(const std::string& path) { return parse_model(read_file(path), path, directory_of(path), true); }
 
 // ================================================================================================
 // Node hierarchy and transforms (3.5.2, 3.5.3)
@@ -311,7 +390,7 @@ const unsigned char* view_bytes(const Model& m, int view, size_t offset, size_t 
   if (view < 0 || size_t(view) >= m.bufferViews.size())
     throw input_error(file, field, "bufferView " + std::to_string(view) + " does not exist");
   const tinygltf::BufferView& bv = m.bufferViews[size_t(view)];
-  if (offset + size > bv.byteLength)
+  if (offset > bv.byteLength || size > bv.byteLength - offset)
     throw input_error(file, field, "reads past the end of bufferView " + std::to_string(view));
   return m.buffers[size_t(bv.buffer)].data.data() + bv.byteOffset + offset;
 }
@@ -332,6 +411,16 @@ AccessorValues read_accessor(const Model& m, int index, std::initializer_list<in
   out.components = tinygltf::GetNumComponentsInType(uint32_t(a.type));
   const size_t csize = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(a.componentType)));
   const size_t esize = csize * size_t(out.components);
+  // Bound the count before allocating: a bufferView cannot hold more elements than bytes (the
+  // exact extent is checked below); an accessor without one (zeros, 3.6.2.3) is capped at 2^25
+  // values, far above any face.
+  if (a.bufferView >= 0 && size_t(a.bufferView) < m.bufferViews.size() &&
+      out.count > m.bufferViews[size_t(a.bufferView)].byteLength)
+    throw input_error(file, field, "count " + std::to_string(out.count) + " does not fit in bufferView " + std::to_string(a.bufferView));
+  if (a.bufferView < 0 && out.count > (size_t(1) << 25) / size_t(out.components))
+    throw input_error(file, field, "count " + std::to_string(out.count) + " is too large for an accessor without a bufferView");
+  if (a.sparse.isSparse && size_t(std::max(a.sparse.count, 0)) > out.count)
+    throw input_error(file, field + ".sparse.count", "is larger than the accessor's count");
   out.values.assign(out.count * size_t(out.components), 0.0);
   auto decode_element = [&](const unsigned char* p, size_t i) {
     for (int c = 0; c < out.components; ++c)
@@ -540,6 +629,63 @@ void read_joints(const Model& m, int skin, std::vector<std::string>& names, std:
     auto it = std::find(joints.begin(), joints.end(), node_parent[size_t(j)]);
     parents.push_back(it == joints.end() ? -1 : int(it - joints.begin()));
   }
+}
+
+// Inverse bind matrices of a skin (identity when the skin has none, 3.7.3.1).
+std::vector<glm::dmat4> inverse_bind_matrices(const Model& m, int skin, const std::string& file) {
+  const tinygltf::Skin& s = m.skins[size_t(skin)];
+  std::vector<glm::dmat4> ibm(s.joints.size(), glm::dmat4(1.0));
+  if (s.inverseBindMatrices < 0) return ibm;
+  const AccessorValues v = read_accessor(m, s.inverseBindMatrices, {TINYGLTF_TYPE_MAT4}, file);
+  if (v.count < s.joints.size())
+    throw input_error(file, indexed("skins", size_t(skin)) + ".inverseBindMatrices",
+                      "has " + std::to_string(v.count) + " matrices for " + std::to_string(s.joints.size()) + " joints");
+  for (size_t j = 0; j < s.joints.size(); ++j)
+    for (int c = 0; c < 16; ++c) {
+      const double x = v.at(j, c);
+      if (!std::isfinite(x))
+        throw input_error(file, indexed("skins", size_t(skin)) + ".inverseBindMatrices", "non-finite matrix of joint " + std::to_string(j));
+      ibm[j][c / 4][c % 4] = x;
+    }
+  return ibm;
+}
+
+// A skinned face (a character rigged for the body) in its rest pose: every vertex of `g` (read in
+// mesh space) moved by the blend of its joints' world * inverse bind matrices (3.7.3.3; the
+// node's own transform is ignored). A vertex without weights gets the node's world transform.
+void pose_skinned_face(const Model& m, int node, const std::vector<glm::dmat4>& world, Geometry& g, const std::string& file) {
+  const int skin = m.nodes[size_t(node)].skin;
+  const std::vector<int>& joints = m.skins[size_t(skin)].joints;
+  const std::vector<glm::dmat4> ibm = inverse_bind_matrices(m, skin, file);
+  std::vector<glm::dmat4> joint_matrix(joints.size());
+  for (size_t j = 0; j < joints.size(); ++j) joint_matrix[j] = world[size_t(joints[j])] * ibm[j];
+  const SkinnedNode s = read_skinned_node(m, node, world, file);  // for the weights
+  const size_t J = joints.size();
+  for (size_t v = 0; v < g.mesh.positions.size(); ++v) {
+    glm::dmat4 blend(0.0);
+    double sum = 0.0;
+    for (size_t j = 0; j < J; ++j) {
+      const double w = s.weights[v * J + j];
+      if (w != 0.0) blend += w * joint_matrix[j], sum += w;
+    }
+    blend = sum > 0.0 ? blend / sum : world[size_t(node)];
+    const glm::dvec3 p(blend * glm::dvec4(glm::dvec3(g.mesh.positions[v]), 1.0));
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      throw input_error(file, indexed("skins", size_t(skin)), "the skinned rest pose of vertex " + std::to_string(v) + " is not finite");
+    g.mesh.positions[v] = glm::vec3(p);
+    if (g.normals_from_file) {
+      const glm::dvec3 n = glm::inverseTranspose(glm::dmat3(blend)) * glm::dvec3(g.mesh.normals[v]);
+      const double len = glm::length(n);
+      g.mesh.normals[v] = len > 1e-12 && std::isfinite(len) ? glm::vec3(n / len) : g.mesh.normals[v];
+    }
+  }
+  if (!g.normals_from_file) g.mesh.normals = vertex_normals(g.mesh.positions, g.mesh.triangles);
+}
+
+std::string quoted_list(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "'" : ", '") + n + "'";
+  return out.empty() ? "none" : out;
 }
 
 // ================================================================================================
@@ -851,7 +997,8 @@ int move_mesh_to_root(Model& m, int node, int scene) {
   return holder;
 }
 
-void add_rig(Model& m, int scene_hint, const FaceScene& face, const FaceRig& rig, const std::string& path) {
+// Returns the node of every rig joint.
+std::vector<int> add_rig(Model& m, int scene_hint, const FaceScene& face, const FaceRig& rig, const std::string& path) {
   check_rig(face, rig, m, path);
   if (m.scenes.empty()) {  // joints must live in a scene: make one from the parentless nodes
     tinygltf::Scene s;
@@ -906,6 +1053,215 @@ void add_rig(Model& m, int scene_hint, const FaceScene& face, const FaceRig& rig
       it = it->first.rfind("JOINTS_", 0) == 0 || it->first.rfind("WEIGHTS_", 0) == 0 ? attrs.erase(it) : std::next(it);
     std::tie(attrs["JOINTS_0"], attrs["WEIGHTS_0"]) = add.influences(joints, weights, J);
   }
+  return m.skins[size_t(skin)].joints;
+}
+
+// Number of JOINTS_n/WEIGHTS_n sets of a primitive.
+int influence_sets(const tinygltf::Primitive& p) {
+  int n = 0;
+  while (p.attributes.count("JOINTS_" + std::to_string(n)) && p.attributes.count("WEIGHTS_" + std::to_string(n))) ++n;
+  return n;
+}
+
+// A face that already has a skin: the facial joints are added to that skin under the parent
+// joint P (the Maskle's root joint becomes P), and each vertex's facial weights are carved out
+// of P's share: facial joint j gets w_P * f_j, P keeps w_P * (1 - sum f), every other joint keeps
+// its weight, so the body deforms exactly as before. A vertex keeps at most 4 influences per
+// JOINTS/WEIGHTS set the primitive had; when the facial joints do not fit in the free slots, the
+// lightest facial influences are dropped and their weight returns to P (the body's influences
+// are never dropped). New joints are translation-only children, their inverse bind matrices
+// inverse(world(j)) * world(P) * IBM(P), so that they bind the mesh exactly as P does.
+// Returns the node of every rig joint (rig joint 0, the root, is P).
+std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, const RigWriteOptions& options,
+                           RigWriteReport& report, const std::string& path) {
+  check_rig(face, rig, m, path);
+  const int node = face.node, skin = face.skin;
+  if (skin < 0 || skin >= int(m.skins.size()) || m.nodes[size_t(node)].skin != skin)
+    throw Error(ExitCode::output, path, "rig", "the face scene does not match its document");
+  const std::vector<glm::dmat4> world = world_matrices(m);
+  const std::vector<int> old_joints = m.skins[size_t(skin)].joints;
+  const size_t OJ = old_joints.size(), V = face.mesh.positions.size(), RJ = rig.joint_names.size();
+  const std::vector<glm::dmat4> ibm = inverse_bind_matrices(m, skin, face.path);
+  const SkinnedNode old = read_skinned_node(m, node, world, face.path);
+  if (old.weights.size() != V * OJ) throw Error(ExitCode::output, path, "rig", "the face scene does not match its document");
+
+  // The parent joint: named, or the one that dominates where the face gets facial weights.
+  int parent = -1;
+  if (!options.parent_joint.empty()) {
+    for (size_t k = 0; k < OJ && parent < 0; ++k)
+      if (m.nodes[size_t(old_joints[k])].name == options.parent_joint) parent = int(k);
+    if (parent < 0)
+      throw Error(ExitCode::usage, face.path, "--parent-joint",
+                  "the face's skin has no joint named '" + options.parent_joint + "' (joints: " + quoted_list(face.skin_joint_names) + ")");
+  } else {
+    std::vector<double> score(OJ, 0.0), total(OJ, 0.0);
+    for (size_t v = 0; v < V; ++v) {
+      double facial = 0.0;
+      for (int c = 0; c < 4; ++c)
+        if (rig.joints[v][c] != 0) facial += rig.weights[v][c];
+      for (size_t k = 0; k < OJ; ++k) score[k] += facial * old.weights[v * OJ + k], total[k] += old.weights[v * OJ + k];
+    }
+    const bool any = *std::max_element(score.begin(), score.end()) > 0.0;
+    const std::vector<double>& by = any ? score : total;
+    parent = int(std::max_element(by.begin(), by.end()) - by.begin());
+    report.warnings.push_back("the face already has a skin (" + std::to_string(OJ) + " joints): facial joints added under '" +
+                              m.nodes[size_t(old_joints[size_t(parent)])].name +
+                              "', the joint that dominates the face; choose another with --parent-joint");
+  }
+  report.parent_joint = m.nodes[size_t(old_joints[size_t(parent)])].name;
+  const int parent_node = old_joints[size_t(parent)];
+  const glm::dmat4 bind = world[size_t(parent_node)] * ibm[size_t(parent)];
+
+  // Facial joint nodes, parents before children (rig joint 0 is P).
+  std::vector<int> rig_node(RJ, -1);
+  std::vector<glm::dmat4> rig_world(RJ, glm::dmat4(1.0));
+  const int root = int(std::find(rig.joint_parents.begin(), rig.joint_parents.end(), -1) - rig.joint_parents.begin());
+  rig_node[size_t(root)] = parent_node;
+  rig_world[size_t(root)] = world[size_t(parent_node)];
+  std::vector<size_t> new_index(RJ, size_t(parent));  // index in the merged skin
+  tinygltf::Skin& sk = m.skins[size_t(skin)];
+  std::vector<glm::dmat4> all_ibm = ibm;
+  for (size_t placed = 1; placed < RJ;) {
+    for (size_t j = 0; j < RJ; ++j) {
+      const int p = rig.joint_parents[j];
+      if (rig_node[j] >= 0 || p < 0 || rig_node[size_t(p)] < 0) continue;
+      const glm::dvec3 t(glm::inverse(rig_world[size_t(p)]) * glm::dvec4(glm::dvec3(rig.joint_positions[j]), 1.0));
+      tinygltf::Node n;
+      n.name = rig.joint_names[j];
+      n.translation = {double(float(t.x)), double(float(t.y)), double(float(t.z))};
+      m.nodes.push_back(n);
+      rig_node[j] = int(m.nodes.size() - 1);
+      m.nodes[size_t(rig_node[size_t(p)])].children.push_back(rig_node[j]);
+      glm::dmat4 local(1.0);
+      local[3] = glm::dvec4(n.translation[0], n.translation[1], n.translation[2], 1.0);
+      rig_world[j] = rig_world[size_t(p)] * local;
+      new_index[j] = sk.joints.size();
+      sk.joints.push_back(rig_node[j]);
+      all_ibm.push_back(glm::inverse(rig_world[j]) * bind);
+      ++placed;
+    }
+  }
+  std::vector<glm::mat4> ibm_out(all_ibm.begin(), all_ibm.end());
+  Appender add{m};
+  sk.inverseBindMatrices = add.accessor(ibm_out, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, 0);
+  const size_t J = sk.joints.size();
+
+  // Another node instancing the face mesh keeps the body-only weights (a copy of the mesh).
+  int mesh_index = face.mesh_index;
+  for (size_t i = 0; i < m.nodes.size(); ++i)
+    if (int(i) != node && m.nodes[i].mesh == mesh_index) {
+      m.meshes.push_back(m.meshes[size_t(mesh_index)]);
+      mesh_index = int(m.meshes.size() - 1);
+      m.nodes[size_t(node)].mesh = mesh_index;
+      break;
+    }
+
+  tinygltf::Mesh& mesh = m.meshes[size_t(mesh_index)];
+  for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
+    const uint32_t b = face.primitive_vertex_offsets[pi], e = face.primitive_vertex_offsets[pi + 1];
+    if (b == e) continue;  // points, lines: keep their influences
+    const int sets = std::max(1, influence_sets(mesh.primitives[pi]));
+    const size_t capacity = size_t(sets) * 4;
+    std::vector<std::vector<glm::u16vec4>> joints(size_t(sets), std::vector<glm::u16vec4>(e - b, glm::u16vec4(0)));
+    std::vector<std::vector<glm::vec4>> weights(size_t(sets), std::vector<glm::vec4>(e - b, glm::vec4(0.0f)));
+    for (uint32_t v = b; v < e; ++v) {
+      const double wp = old.weights[size_t(v) * OJ + size_t(parent)];
+      std::vector<std::pair<double, size_t>> body, facial;  // (weight, merged joint index)
+      for (size_t k = 0; k < OJ; ++k)
+        if (k != size_t(parent) && old.weights[size_t(v) * OJ + k] != 0.0) body.push_back({old.weights[size_t(v) * OJ + k], k});
+      if (wp > 0.0)
+        for (int c = 0; c < 4; ++c)
+          if (rig.joints[v][c] != root && rig.weights[v][c] > 0.0f)
+            facial.push_back({double(float(wp * rig.weights[v][c])), new_index[rig.joints[v][c]]});
+      std::stable_sort(facial.begin(), facial.end(), [](auto& x, auto& y) { return x.first > y.first; });
+      double facial_sum = 0.0;
+      for (const auto& f : facial) facial_sum += f.first;
+      const size_t slots = capacity - std::min(capacity - 1, body.size());  // P had a slot
+      // P needs a slot of its own unless the facial joints take all of its weight.
+      const bool parent_needed = wp - facial_sum > 1e-9 || facial.size() > slots;
+      const size_t keep = std::min(facial.size(), parent_needed ? slots - 1 : slots);
+      if (keep < facial.size()) {
+        report.dropped_influences += facial.size() - keep;
+        facial.resize(keep);
+      }
+      facial_sum = 0.0;
+      for (const auto& f : facial) facial_sum += f.first;
+      std::vector<std::pair<double, size_t>> row = body;
+      if (wp > 0.0) {
+        const double share = wp - facial_sum;
+        if (share > 0.0 || facial.empty()) row.push_back({share, size_t(parent)});
+      }
+      row.insert(row.end(), facial.begin(), facial.end());
+      std::stable_sort(row.begin(), row.end(), [](auto& x, auto& y) { return x.first > y.first; });
+      if (row.size() > capacity) row.resize(capacity);  // only when the input itself had more
+      for (size_t k = 0; k < row.size(); ++k) {
+        joints[k / 4][v - b][int(k % 4)] = uint16_t(row[k].second);
+        weights[k / 4][v - b][int(k % 4)] = float(row[k].first);
+      }
+    }
+    std::map<std::string, int>& attrs = mesh.primitives[pi].attributes;
+    for (auto it = attrs.begin(); it != attrs.end();)
+      it = it->first.rfind("JOINTS_", 0) == 0 || it->first.rfind("WEIGHTS_", 0) == 0 ? attrs.erase(it) : std::next(it);
+    for (int set = 0; set < sets; ++set)
+      std::tie(attrs["JOINTS_" + std::to_string(set)], attrs["WEIGHTS_" + std::to_string(set)]) =
+          add.influences(joints[size_t(set)], weights[size_t(set)], J);
+  }
+  if (report.dropped_influences > 0)
+    report.warnings.push_back(std::to_string(report.dropped_influences) +
+                              " facial influences did not fit in the 4 slots per influence set of their vertex: "
+                              "dropped (the lightest first), their weight returned to '" + report.parent_joint + "'");
+  return rig_node;
+}
+
+// Rigid bindings (--bind MESH=JOINT): every scene node using mesh MESH becomes a child of the
+// joint node, with a local matrix that keeps its world transform.
+void bind_meshes(Model& m, int scene, const FaceScene& face, const FaceRig& rig, const std::vector<int>& rig_nodes,
+                 const RigWriteOptions& options, const std::string& path) {
+  for (const auto& [mesh_name, joint_name] : options.bind) {
+    const std::string field = "--bind " + mesh_name + "=" + joint_name;
+    int joint = -1;
+    for (size_t j = 0; j < rig.joint_names.size() && joint < 0; ++j)
+      if (rig.joint_names[j] == joint_name) joint = rig_nodes[j];
+    if (joint < 0 && face.skin >= 0)
+      for (int j : m.skins[size_t(face.skin)].joints)
+        if (joint < 0 && m.nodes[size_t(j)].name == joint_name) joint = j;
+    if (joint < 0) {
+      std::vector<std::string> names = rig.joint_names;
+      names.insert(names.end(), face.skin_joint_names.begin(), face.skin_joint_names.end());
+      throw Error(ExitCode::usage, face.path, field, "no joint named '" + joint_name + "' (joints: " + quoted_list(names) + ")");
+    }
+    std::vector<int> nodes;
+    for (int n : scene_order(m))
+      if (m.nodes[size_t(n)].mesh >= 0 && m.meshes[size_t(m.nodes[size_t(n)].mesh)].name == mesh_name) nodes.push_back(n);
+    if (nodes.empty()) {
+      std::vector<std::string> names;
+      for (const tinygltf::Mesh& me : m.meshes) names.push_back(me.name);
+      throw Error(ExitCode::usage, face.path, field, "no node of the scene uses a mesh named '" + mesh_name + "' (meshes: " +
+                                                         quoted_list(names) + ")");
+    }
+    for (int n : nodes) {
+      if (n == face.node || m.nodes[size_t(n)].mesh == m.nodes[size_t(face.node)].mesh)
+        throw Error(ExitCode::usage, face.path, field, "'" + mesh_name + "' is the face mesh");
+      if (m.nodes[size_t(n)].skin >= 0)
+        throw Error(ExitCode::usage, face.path, field, "'" + mesh_name + "' is skinned; only unskinned meshes can be bound rigidly");
+      const std::vector<int> parent = node_parents(m);
+      for (int a = joint; a != -1; a = parent[size_t(a)])
+        if (a == n) throw Error(ExitCode::usage, face.path, field, "joint '" + joint_name + "' lies inside the node of '" + mesh_name + "'");
+      const std::vector<glm::dmat4> world = world_matrices(m);
+      const glm::dmat4 local = glm::inverse(world[size_t(joint)]) * world[size_t(n)];
+      for (tinygltf::Node& p : m.nodes) p.children.erase(std::remove(p.children.begin(), p.children.end(), n), p.children.end());
+      for (tinygltf::Scene& s : m.scenes) s.nodes.erase(std::remove(s.nodes.begin(), s.nodes.end(), n), s.nodes.end());
+      tinygltf::Node& nd = m.nodes[size_t(n)];
+      nd.translation.clear();
+      nd.rotation.clear();
+      nd.scale.clear();
+      nd.matrix.assign(glm::value_ptr(local), glm::value_ptr(local) + 16);
+      if (local == glm::dmat4(1.0)) nd.matrix.clear();
+      m.nodes[size_t(joint)].children.push_back(n);
+    }
+  }
+  (void)scene;
+  (void)path;
 }
 
 }  // namespace
@@ -914,11 +1270,13 @@ void add_rig(Model& m, int scene_hint, const FaceScene& face, const FaceRig& rig
 // Public API
 // ================================================================================================
 
-FaceScene load_face(const std::string& path, const FaceLoadOptions& options) {
-  auto doc = std::make_shared<FaceScene::Document>();
-  doc->model = read_model(path);
+namespace {
+
+FaceScene face_of_model(std::shared_ptr<FaceScene::Document> doc, const std::string& path, const FaceLoadOptions& options) {
   doc->scene = active_scene(doc->model);
   const Model& m = doc->model;
+  if (!options.mesh_name.empty() && !options.node_name.empty())
+    throw Error(ExitCode::usage, path, "--node", "give --mesh or --node, not both");
 
   // The first node (scene order) of every mesh in the scene.
   const std::vector<int> order = scene_order(m);
@@ -929,21 +1287,34 @@ FaceScene load_face(const std::string& path, const FaceLoadOptions& options) {
     if (mesh >= 0 && node_of_mesh.emplace(mesh, n).second) meshes_in_order.push_back(mesh);
   }
 
-  int mesh = -1;
+  int mesh = -1, node = -1;
   FaceScene face;
-  if (!options.mesh_name.empty()) {
+  if (!options.node_name.empty()) {
+    std::vector<std::string> names;
+    for (int n : order) {
+      const tinygltf::Node& nd = m.nodes[size_t(n)];
+      if (nd.mesh >= 0 && mesh_vertex_count(m, nd.mesh) > 0) names.push_back(nd.name);
+      if (node < 0 && nd.name == options.node_name) node = n;
+    }
+    if (node < 0)
+      throw input_error(path, "nodes", "no node named '" + options.node_name + "' in the scene (nodes with a triangle mesh: " +
+                                           quoted_list(names) + ")");
+    mesh = m.nodes[size_t(node)].mesh;
+    if (mesh < 0 || mesh_vertex_count(m, mesh) == 0)
+      throw input_error(path, indexed("nodes", size_t(node)), "node '" + options.node_name + "' has no triangle mesh");
+  } else if (!options.mesh_name.empty()) {
     for (size_t i = 0; i < m.meshes.size() && mesh < 0; ++i)
       if (m.meshes[i].name == options.mesh_name) mesh = int(i);
     if (mesh < 0) {
-      std::string names;
-      for (const tinygltf::Mesh& me : m.meshes) names += (names.empty() ? "'" : ", '") + me.name + "'";
-      throw input_error(path, "meshes", "no mesh named '" + options.mesh_name + "' (available: " +
-                                            (names.empty() ? "none" : names) + ")");
+      std::vector<std::string> names;
+      for (const tinygltf::Mesh& me : m.meshes) names.push_back(me.name);
+      throw input_error(path, "meshes", "no mesh named '" + options.mesh_name + "' (available: " + quoted_list(names) + ")");
     }
     if (!node_of_mesh.count(mesh))
       throw input_error(path, indexed("meshes", size_t(mesh)), "mesh '" + options.mesh_name + "' is not used by a node of the scene");
     if (mesh_vertex_count(m, mesh) == 0)
       throw input_error(path, indexed("meshes", size_t(mesh)), "mesh '" + options.mesh_name + "' has no triangles");
+    node = node_of_mesh[mesh];
   } else {
     size_t best = 0, triangle_meshes = 0;
     for (int candidate : meshes_in_order) {
@@ -956,16 +1327,22 @@ FaceScene load_face(const std::string& path, const FaceLoadOptions& options) {
     if (triangle_meshes > 1)
       face.warnings.push_back("several triangle meshes (" + std::to_string(triangle_meshes) + "); picked '" +
                               m.meshes[size_t(mesh)].name + "' (" + std::to_string(best) +
-                              " vertices, the largest); choose another with --mesh");
+                              " vertices, the largest); choose another with --mesh or --node");
+    node = node_of_mesh[mesh];
   }
 
   face.path = path;
-  face.node = node_of_mesh[mesh];
+  face.node = node;
   face.mesh_index = mesh;
   face.mesh_name = m.meshes[size_t(mesh)].name;
-  const glm::dmat4 world = world_matrices(m)[size_t(face.node)];
-  face.world = glm::mat4(world);
-  Geometry g = read_geometry(m, mesh, world, path);
+  const std::vector<glm::dmat4> world = world_matrices(m);
+  face.world = glm::mat4(world[size_t(face.node)]);
+  face.skin = m.nodes[size_t(node)].skin;
+  Geometry g = read_geometry(m, mesh, face.skin >= 0 ? glm::dmat4(1.0) : world[size_t(face.node)], path);
+  if (face.skin >= 0) {
+    pose_skinned_face(m, node, world, g, path);
+    for (int j : m.skins[size_t(face.skin)].joints) face.skin_joint_names.push_back(m.nodes[size_t(j)].name);
+  }
   face.mesh = std::move(g.mesh);
   face.normals_from_file = g.normals_from_file;
   face.primitive_vertex_offsets = std::move(g.offsets);
@@ -973,10 +1350,74 @@ FaceScene load_face(const std::string& path, const FaceLoadOptions& options) {
   return face;
 }
 
+}  // namespace
+
+FaceScene load_face(const std::string& path, const FaceLoadOptions& options) {
+  auto doc = std::make_shared<FaceScene::Document>();
+  doc->model = read_model(path);
+  return face_of_model(std::move(doc), path, options);
+}
+
+FaceScene load_face_from_memory(const std::string& bytes, const std::string& name, const FaceLoadOptions& options) {
+  auto doc = std::make_shared<FaceScene::Document>();
+  doc->model = parse_model(bytes, name, "", false);
+  return face_of_model(std::move(doc), name, options);
+}
+
+void check_rig_write_options(const FaceScene& face, const std::vector<std::string>& rig_joint_names,
+                             const RigWriteOptions& options) {
+  const Model& m = face.document->model;
+  if (face.skin < 0 && !options.parent_joint.empty())
+    throw Error(ExitCode::usage, face.path, "--parent-joint", "the face has no skin to add the facial joints to");
+  if (!options.parent_joint.empty() &&
+      std::find(face.skin_joint_names.begin(), face.skin_joint_names.end(), options.parent_joint) == face.skin_joint_names.end())
+    throw Error(ExitCode::usage, face.path, "--parent-joint",
+                "the face's skin has no joint named '" + options.parent_joint + "' (joints: " + quoted_list(face.skin_joint_names) + ")");
+  for (const auto& [mesh_name, joint_name] : options.bind) {
+    const std::string field = "--bind " + mesh_name + "=" + joint_name;
+    std::vector<std::string> joints = rig_joint_names;
+    joints.insert(joints.end(), face.skin_joint_names.begin(), face.skin_joint_names.end());
+    if (std::find(joints.begin(), joints.end(), joint_name) == joints.end())
+      throw Error(ExitCode::usage, face.path, field, "no joint named '" + joint_name + "' (joints: " + quoted_list(joints) + ")");
+    bool used = false;
+    for (int n : scene_order(m)) {
+      const tinygltf::Node& nd = m.nodes[size_t(n)];
+      if (nd.mesh < 0 || m.meshes[size_t(nd.mesh)].name != mesh_name) continue;
+      used = true;
+      if (nd.mesh == face.mesh_index) throw Error(ExitCode::usage, face.path, field, "'" + mesh_name + "' is the face mesh");
+      if (nd.skin >= 0)
+        throw Error(ExitCode::usage, face.path, field, "'" + mesh_name + "' is skinned; only unskinned meshes can be bound rigidly");
+    }
+    if (!used) {
+      std::vector<std::string> names;
+      for (const tinygltf::Mesh& me : m.meshes) names.push_back(me.name);
+      throw Error(ExitCode::usage, face.path, field,
+                  "no node of the scene uses a mesh named '" + mesh_name + "' (meshes: " + quoted_list(names) + ")");
+    }
+  }
+}
+
 void write_rigged_face(const FaceScene& face, const FaceRig& rig, const std::string& path) {
+  write_rigged_face(face, rig, path, RigWriteOptions{});
+}
+
+RigWriteReport write_rigged_face(const FaceScene& face, const FaceRig& rig, const std::string& path,
+                                 const RigWriteOptions& options) {
   Model m = face.document->model;
-  add_rig(m, face.document->scene, face, rig, path);
+  RigWriteReport report;
+  check_rig_write_options(face, rig.joint_names, options);
+  std::vector<int> rig_nodes;
+  if (face.skin >= 0) {
+    rig_nodes = merge_rig(m, face, rig, options, report, path);
+  } else {
+    rig_nodes = add_rig(m, face.document->scene, face, rig, path);
+  }
+  if (!options.bind.empty()) {
+    if (m.scenes.empty()) throw Error(ExitCode::output, path, "rig", "the face scene does not match its document");
+    bind_meshes(m, face.document->scene, face, rig, rig_nodes, options, path);
+  }
   write_model(std::move(m), path);
+  return report;
 }
 
 void write_unchanged(const FaceScene& face, const std::string& path) { write_model(face.document->model, path); }
@@ -1030,8 +1471,17 @@ const json& member(const json& o, const char* key, const std::string& file, cons
 
 }  // namespace
 
-Maskle load_maskle(const std::string& path) {
-  const Model m = read_model(path);
+namespace {
+Maskle maskle_of_model(const Model& m, const std::string& path);
+}  // namespace
+
+Maskle load_maskle(const std::string& path) { return maskle_of_model(read_model(path), path); }
+Maskle load_maskle_from_memory(const std::string& bytes, const std::string& name) {
+  return maskle_of_model(parse_model(bytes, name, "", false), name);
+}
+
+namespace {
+Maskle maskle_of_model(const Model& m, const std::string& path) {
   int node = -1;
   for (size_t i = 0; i < m.nodes.size() && node < 0; ++i)
     if (m.nodes[i].mesh >= 0 && m.nodes[i].skin >= 0) node = int(i);
@@ -1097,6 +1547,7 @@ Maskle load_maskle(const std::string& path) {
   validate_maskle(mk, path);
   return mk;
 }
+}  // namespace
 
 void write_maskle(const Maskle& mk, const std::string& path) {
   validate_maskle(mk, path);

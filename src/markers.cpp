@@ -33,6 +33,9 @@ MarkerIndices parse_markers(const std::string& json_text, uint32_t vertex_count,
   } catch (const nlohmann::json::parse_error& e) {
     // e.byte is the position of the error; keep the message on one line.
     throw input_error(file, "", "JSON syntax error at byte " + std::to_string(e.byte));
+  } catch (const nlohmann::json::exception&) {
+    // Found by fuzz_markers: a number that overflows a double (1e999) is out_of_range.406.
+    throw input_error(file, "", "JSON number out of range");
   }
   if (!doc.is_object() || !doc.contains("markers"))
     throw input_error(file, "markers", "missing: expected {\"markers\": {\"mouth_corner_left\": i, ...}}");

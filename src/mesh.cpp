@@ -3,9 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <unordered_map>
 
 #include <glm/geometric.hpp>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 namespace maskle {
 
@@ -27,33 +28,48 @@ std::vector<glm::vec3> vertex_normals(const std::vector<glm::vec3>& positions,
   return normals;
 }
 
-namespace {
-struct PositionHash {
-  size_t operator()(const glm::vec3& p) const {
-    // +0.0f and -0.0f compare equal: hash them alike.
-    auto bits = [](float f) {
-      if (f == 0.0f) f = 0.0f;
-      uint32_t u;
-      std::memcpy(&u, &f, 4);
-      return u;
-    };
-    size_t h = bits(p.x);
-    h = h * 0x9E3779B97F4A7C15ull ^ bits(p.y);
-    h = h * 0x9E3779B97F4A7C15ull ^ bits(p.z);
-    return h;
-  }
-};
-}  // namespace
-
 Weld weld_by_position(const std::vector<glm::vec3>& positions) {
+  // Sort (position bits, index) in parallel: equal positions become runs, each headed by its
+  // smallest index; then ids in first-occurrence order. Keys are unique (the index is part of
+  // them), so the sorted order, and the result, do not depend on the thread count.
+  struct Key {
+    uint32_t x, y, z, i;
+    bool operator<(const Key& o) const {
+      if (x != o.x) return x < o.x;
+      if (y != o.y) return y < o.y;
+      if (z != o.z) return z < o.z;
+      return i < o.i;
+    }
+  };
+  auto bits = [](float f) {  // +0.0f and -0.0f compare equal: key them alike
+    if (f == 0.0f) f = 0.0f;
+    uint32_t u;
+    std::memcpy(&u, &f, 4);
+    return u;
+  };
+  const size_t n = positions.size();
   Weld w;
-  w.rep.resize(positions.size());
-  std::unordered_map<glm::vec3, uint32_t, PositionHash> ids;
-  ids.reserve(positions.size());
-  for (size_t i = 0; i < positions.size(); ++i) {
-    auto [it, inserted] = ids.emplace(positions[i], w.count);
-    if (inserted) ++w.count;
-    w.rep[i] = it->second;
+  w.rep.resize(n);
+  {
+    std::vector<Key> keys(n);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n, 1 << 15), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t i = r.begin(); i != r.end(); ++i) {
+        const glm::vec3& p = positions[i];
+        keys[i] = Key{bits(p.x), bits(p.y), bits(p.z), uint32_t(i)};
+      }
+    });
+    tbb::parallel_sort(keys.begin(), keys.end());
+    // rep[i] = the first (smallest) index with i's position.
+    for (size_t a = 0; a < n;) {
+      size_t b = a + 1;
+      while (b < n && keys[b].x == keys[a].x && keys[b].y == keys[a].y && keys[b].z == keys[a].z) ++b;
+      for (size_t k = a; k < b; ++k) w.rep[keys[k].i] = keys[a].i;
+      a = b;
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {  // the first of each position gets the next id; later ones its id
+    const uint32_t first = w.rep[i];
+    w.rep[i] = first == i ? w.count++ : w.rep[first];
   }
   return w;
 }
@@ -80,7 +96,7 @@ TriMesh welded_mesh(const TriMesh& mesh, const Weld& weld) {
 }
 
 static Adjacency adjacency_from_edges(uint32_t n, std::vector<std::pair<uint32_t, uint32_t>>& edges) {
-  std::sort(edges.begin(), edges.end());
+  tbb::parallel_sort(edges.begin(), edges.end());  // equal pairs are alike: any order is the same result
   edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
   Adjacency adj;
   adj.offsets.assign(size_t(n) + 1, 0);

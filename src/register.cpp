@@ -14,7 +14,9 @@
 #include "maskle/register.h"
 
 #include <cmath>
-#include <cstdlib>
+#include <limits>
+#include <memory>
+#include <algorithm>
 
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
@@ -43,6 +45,35 @@ static SpMat graph_laplacian(const Adjacency& adj) {
   return L;
 }
 
+// The face vertices that feature-aware matching may pick: those of triangles touching the sphere
+// the mask can reach (so a 2M-vertex scan does not put its whole body in the kD-tree), with their
+// normals. (Denser surface samples on coarse faces were measured and hurt more than they helped:
+// docs/algorithms/register.md.)
+struct Samples {
+  std::vector<glm::vec3> positions, normals;
+};
+
+static Samples surface_samples(const TriMesh& face, const glm::vec3& centre, float radius) {
+  Samples s;
+  std::vector<char> taken(face.positions.size(), 0);
+  const float r2 = radius * radius;
+  auto inside = [&](uint32_t v) {
+    glm::vec3 d = face.positions[v] - centre;
+    return glm::dot(d, d) <= r2;
+  };
+  for (const glm::uvec3& f : face.triangles) {
+    const uint32_t v[3] = {f.x, f.y, f.z};
+    if (!inside(v[0]) && !inside(v[1]) && !inside(v[2])) continue;
+    for (uint32_t c : v)
+      if (!taken[c]) {
+        taken[c] = 1;
+        s.positions.push_back(face.positions[c]);
+        s.normals.push_back(face.normals[c]);
+      }
+  }
+  return s;
+}
+
 RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, const MarkerPoints& face_markers,
                               const TriMesh& face, const TriangleTree& face_tree, float size,
                               const RegisterOptions& options) {
@@ -54,13 +85,12 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
   const SpMat LtL = SpMat(L.transpose()) * L;
   const float max_dist = options.max_distance * size;
 
-  std::vector<glm::vec3> face_tri_normal(face.triangles.size());
-  for (size_t t = 0; t < face.triangles.size(); ++t) {
+  auto triangle_normal = [&](uint32_t t) {
     const glm::uvec3& f = face.triangles[t];
     glm::vec3 nrm = glm::cross(face.positions[f.y] - face.positions[f.x], face.positions[f.z] - face.positions[f.x]);
     float len = glm::length(nrm);
-    face_tri_normal[t] = len > 0 ? nrm / len : glm::vec3(0.0f);
-  }
+    return len > 0 ? nrm / len : glm::vec3(0.0f);
+  };
 
   auto mean_distance = [&](const std::vector<glm::vec3>& pos) {
     double s = 0.0;
@@ -69,8 +99,19 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
   };
   stats.mean_distance_before = face_tree.empty() ? 0.0f : mean_distance(x);
 
-  std::vector<char> is_tongue(n, 0);
-  for (uint32_t v : maskle.tongue) is_tongue[v] = 1;
+  std::unique_ptr<PointTree> points;
+  std::vector<uint32_t> near;
+  const float feature2 = (options.normal_weight * size) * (options.normal_weight * size);
+  Samples samples;
+  if (options.normal_weight > 0.0f && options.feature_rounds > 0) {
+    glm::vec3 centre(0.0f);
+    for (const glm::vec3& p : x) centre += p;
+    centre /= float(n);
+    float radius = 0.0f;
+    for (const glm::vec3& p : x) radius = std::max(radius, glm::length(p - centre));
+    samples = surface_samples(face, centre, 1.25f * radius + max_dist);
+    points = std::make_unique<PointTree>(samples.positions);
+  }
   double lambda = options.stiffness;
   for (int round = 0; round < options.iterations + 1; ++round) {
     std::vector<double> w(n, 0.0);
@@ -79,11 +120,30 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
     if (round > 0 && !face_tree.empty()) {
       std::vector<glm::vec3> normals = vertex_normals(x, maskle.triangles);
       for (int i = 0; i < n; ++i) {
-        if (std::getenv("SKIPT") && is_tongue[i]) continue;
-        ClosestPoint cp = face_tree.closest(x[i]);
-        if (cp.distance > max_dist) continue;
-        if (glm::dot(normals[i], face_tri_normal[cp.triangle]) < options.min_normal_dot) continue;
-        glm::vec3 d = cp.point - x[i];
+        glm::vec3 target;
+        if (points && round <= options.feature_rounds) {
+          points->nearest(x[i], options.neighbours, near);
+          float best = std::numeric_limits<float>::infinity();
+          int pick = -1;
+          for (uint32_t q : near) {
+            glm::vec3 dp = samples.positions[q] - x[i];
+            glm::vec3 dn = samples.normals[q] - normals[i];
+            float cost = glm::dot(dp, dp) + feature2 * glm::dot(dn, dn);
+            if (cost < best && glm::dot(samples.normals[q], normals[i]) >= options.min_normal_dot &&
+                glm::length(dp) <= max_dist) {
+              best = cost;
+              pick = int(q);
+            }
+          }
+          if (pick < 0) continue;
+          target = samples.positions[pick];
+        } else {
+          ClosestPoint cp = face_tree.closest(x[i]);
+          if (cp.distance > max_dist) continue;
+          if (glm::dot(normals[i], triangle_normal(cp.triangle)) < options.min_normal_dot) continue;
+          target = cp.point;
+        }
+        glm::vec3 d = target - x[i];
         w[i] = 1.0;
         rhs.row(i) << d.x, d.y, d.z;
         ++matched;

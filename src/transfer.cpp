@@ -167,7 +167,13 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
     // Harmonic inpainting: for each unknown vertex, deg * w_v - sum_{neighbours} w_u = 0, the
     // neighbours that are known move to the right-hand side. Unknown vertices with no path to a
     // known one keep the root (the system's rows for them are regularised).
-    Adjacency adj = vertex_adjacency(nv, face.triangles);
+    // Only the rows of unknown vertices are read: the edges of the triangles touching one give
+    // those rows complete (and sorted as over all triangles) at a fraction of the memory.
+    std::vector<glm::uvec3> touching;
+    for (const glm::uvec3& t : face.triangles)
+      if (unknown_id[t.x] >= 0 || unknown_id[t.y] >= 0 || unknown_id[t.z] >= 0) touching.push_back(t);
+    Adjacency adj = vertex_adjacency(nv, touching);
+    std::vector<glm::uvec3>().swap(touching);
     const int m = int(unknown.size());
     std::vector<Eigen::Triplet<double>> trip;
     Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(m, nj);

@@ -17,6 +17,8 @@ add_executable(maskle_tests
   envelope_test.cpp
   fit_test.cpp
   compare_test.cpp
+  batch_test.cpp
+  preview_test.cpp
 )
 target_link_libraries(maskle_tests PRIVATE maskle::core GTest::gtest GTest::gtest_main)
 target_include_directories(maskle_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -28,3 +30,12 @@ gtest_discover_tests(maskle_tests DISCOVERY_TIMEOUT 60)
 # End-to-end tests: the real CLI on the bundled assets, checked by the Khronos validator.
 add_test(NAME e2e_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/run_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_cli PROPERTIES TIMEOUT 900)
+# Real clients: three.js (GLTFLoader in Node) poses the jaw; Blender imports the output where installed.
+add_test(NAME e2e_clients COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/clients_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e_clients PROPERTIES TIMEOUT 600)
+# Batch mode: a manifest over the bundled examples with a broken entry, gates, shards, -j1 = -j2.
+add_test(NAME e2e_batch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/batch_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e_batch PROPERTIES TIMEOUT 600)
+# Real-world and bad input through the CLI: variety, bad files, skins, --bind, disk full, inputs kept.
+add_test(NAME e2e_robust COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/robust_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e_robust PROPERTIES TIMEOUT 600)

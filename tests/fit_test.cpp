@@ -88,8 +88,8 @@ TEST(Fit, DefaultMaskleIsAccurateOnAnotherFace) {
   res.joint_names = r.rig.joint_names;
   res.weights = r.dense_weights;
   CompareResult c = compare_skins(gold, res, "gold", "result");
-  EXPECT_LT(c.mean_percent, 2.0) << "accuracy regression on mh_caricature";
-  EXPECT_GT(c.dominant_agreement, 0.85);
+  EXPECT_LT(c.mean_percent, 1.0) << "accuracy regression on mh_caricature (0.78% when written)";
+  EXPECT_GT(c.dominant_agreement, 0.92);
 }
 
 TEST(Fit, ResultsDoNotDependOnTheThreadCount) {

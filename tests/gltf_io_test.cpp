@@ -3,9 +3,11 @@
 //
 // The Khronos validator is run on written files when available: MASKLE_VALIDATOR names a node
 // script that takes a glTF path and prints "errors=N warnings=M" on its first line, followed by
-// the messages; otherwise /tmp/val/node_modules/gltf-validator is used through a script written
-// here; without either, the validator part of a test is skipped.
+// the messages; otherwise the project's tests/e2e/node_modules/gltf-validator (installed by
+// tools/install-deps.sh) is used through a script written here; without either, the validator
+// part of a test is skipped with a note.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -18,6 +20,7 @@
 
 #include <sys/stat.h>
 
+#include <glm/gtc/type_ptr.hpp>
 #include <nlohmann/json.hpp>
 
 #include "helpers.h"
@@ -177,10 +180,10 @@ Validation validate(const std::string& path) {
   std::string script;
   if (const char* env = std::getenv("MASKLE_VALIDATOR")) {
     script = env;
-  } else if (exists("/tmp/val/node_modules/gltf-validator")) {
-    script = tmp_path("validate.js");
-    std::ofstream(script) << R"(const fs = require('fs'), path = require('path');
-const v = require('/tmp/val/node_modules/gltf-validator');
+  } else if (const std::string module = std::string(MASKLE_TEST_DATA) + "/tests/e2e/node_modules/gltf-validator";
+             exists(module)) {
+    script = tmp_path("validate-" + std::to_string(getpid()) + ".js");  // ctest runs tests in parallel
+    std::ofstream(script) << "const v = require('" << module << "');\n" << R"(const fs = require('fs'), path = require('path');
 const f = process.argv[2];
 v.validateBytes(new Uint8Array(fs.readFileSync(f)), {uri: f, maxIssues: 100,
     externalResourceFunction: (u) => Promise.resolve(new Uint8Array(fs.readFileSync(path.join(path.dirname(f), decodeURIComponent(u)))))})
@@ -192,7 +195,7 @@ v.validateBytes(new Uint8Array(fs.readFileSync(f)), {uri: f, maxIssues: 100,
     return v;
   }
   v.available = true;
-  const std::string out = tmp_path("validate.out");
+  const std::string out = tmp_path("validate-" + std::to_string(getpid()) + ".out");
   std::string cmd = "node '" + script + "' '" + path + "' > '" + out + "' 2>&1";
   if (std::system(cmd.c_str()) != 0) return v;
   v.output = read_file(out);
@@ -207,7 +210,7 @@ v.validateBytes(new Uint8Array(fs.readFileSync(f)), {uri: f, maxIssues: 100,
       EXPECT_EQ(val_.errors, 0) << path << ": validator errors:\n" << val_.output;                   \
       EXPECT_EQ(val_.warnings, 0) << path << ": validator warnings:\n" << val_.output;               \
     } else {                                                                                           \
-      std::printf("[ NOTE     ] validator not available (install gltf-validator in /tmp/val or set " \
+      std::printf("[ NOTE     ] validator not available (run tools/install-deps.sh or set "   \
                   "MASKLE_VALIDATOR); %s not validated\n", std::string(path).c_str());                 \
     }                                                                                                  \
   } while (0)
@@ -750,6 +753,310 @@ TEST(GltfIo, LoadSkinnedErrors) {
   write_rigged_face(f, test_rig(f, 1), tmp_path("skinned4.glb"));
   e = error_of([&] { load_skinned(tmp_path("skinned4.glb"), 5); }, "vertex count mismatch");
   EXPECT_NE(std::string(e.what()).find("4"), std::string::npos) << "lists the seen vertex counts: " << e.what();
+}
+
+// ================================================================================================
+// Robustness (issue 6): memory loading, container checks, --node, existing skins, --bind
+// ================================================================================================
+
+TEST(GltfIo, FaceChosenByNode) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g)});
+  g.mesh_node("big", {quad_primitive(g), quad_primitive(g)}, {{"translation", {0, 0, 5}}});
+  // A second node instancing mesh 0 with its own transform: --node picks it, --mesh cannot.
+  g.doc["nodes"].push_back({{"name", "face_copy"}, {"mesh", 0}, {"translation", {0, 3, 0}}});
+  g.doc["scenes"][0]["nodes"].push_back(2);
+  g.doc["nodes"].push_back({{"name", "empty"}});
+  g.doc["scenes"][0]["nodes"].push_back(3);
+  const std::string p = tmp_path("bynode.glb");
+  g.write_glb(p);
+  FaceLoadOptions o;
+  o.node_name = "face_copy";
+  FaceScene f = load_face(p, o);
+  EXPECT_EQ(f.node, 2) << "the named node";
+  EXPECT_EQ(f.mesh.positions[0], glm::vec3(0, 3, 0)) << "with that node's transform";
+  EXPECT_TRUE(f.warnings.empty()) << "no choice was made: no warning";
+  EXPECT_EQ(load_face(p).mesh.positions.size(), 8u) << "default: the largest triangle mesh";
+  EXPECT_EQ(load_face(p).warnings.size(), 1u) << "default with a choice: a warning";
+  o.node_name = "nope";
+  Error e = error_of([&] { load_face(p, o); }, "unknown node");
+  EXPECT_EQ(e.code(), ExitCode::input) << e.what();
+  EXPECT_NE(std::string(e.what()).find("'face_copy'"), std::string::npos) << "lists the candidates: " << e.what();
+  o.node_name = "empty";
+  e = error_of([&] { load_face(p, o); }, "node without mesh");
+  EXPECT_EQ(e.field(), "nodes[3]") << e.what();
+  o.node_name = "face";
+  o.mesh_name = "face";
+  e = error_of([&] { load_face(p, o); }, "--mesh and --node");
+  EXPECT_EQ(e.code(), ExitCode::usage) << e.what();
+}
+
+TEST(GltfIo, LoadFromMemoryReadsNoFiles) {
+  Gltf g = quad_gltf();
+  const std::string p = tmp_path("mem_ext.gltf");
+  g.write_gltf(p, "mem_ext.bin");
+  expect_quad(load_face(p), "from the file, with its external .bin");
+  Error e = error_of([&] { load_face_from_memory(read_file(p), "mem.gltf"); }, "external .bin from memory");
+  EXPECT_EQ(e.code(), ExitCode::input) << e.what();
+  EXPECT_EQ(e.file(), "mem.gltf") << e.what();
+  expect_quad(load_face_from_memory(g.glb(), "mem.glb"), "GLB from memory");
+  const std::string d = tmp_path("mem_data.gltf");
+  g.write_gltf_data_uri(d);
+  expect_quad(load_face_from_memory(read_file(d), "mem.gltf"), "data URI from memory");
+}
+
+// Regression (fuzzing): tinygltf converts JSON values recursively; a deep `extras` overflowed the stack.
+TEST(GltfIo, DeeplyNestedJsonIsRefused) {
+  Gltf g = quad_gltf();
+  std::string deep = std::string(100000, '[') + std::string(100000, ']');
+  std::string text = g.doc.dump();
+  text.insert(1, "\"extras\": " + deep + ", ");
+  Error e = error_of([&] { load_face_from_memory(text, "deep.gltf"); }, "deep JSON");
+  EXPECT_EQ(e.code(), ExitCode::input) << e.what();
+  EXPECT_NE(std::string(e.what()).find("nested deeper"), std::string::npos) << e.what();
+  Gltf ok = quad_gltf();
+  ok.doc["extras"] = json::parse(std::string(200, '[') + std::string(200, ']'));
+  expect_quad(load_face_from_memory(ok.glb(), "nested200.glb"), "200 levels are fine");
+}
+
+TEST(GltfIo, GlbContainerLengthsAreChecked) {
+  const std::string b = quad_gltf().glb();
+  auto with_u32 = [&](size_t at, uint32_t v) {
+    std::string c = b;
+    std::memcpy(&c[at], &v, 4);
+    return c;
+  };
+  uint32_t json_length;
+  std::memcpy(&json_length, b.data() + 12, 4);
+  struct Case {
+    std::string bytes, field, what;
+  } cases[] = {
+      {with_u32(8, uint32_t(b.size() + 100)), "glb.length", "declared length beyond the file"},
+      {with_u32(12, uint32_t(b.size())), "glb.chunks[0].chunkLength", "JSON chunk beyond the file"},
+      {with_u32(16, 0x12345678u), "glb.chunks[0]", "first chunk not JSON"},
+      {with_u32(20 + json_length, 1u << 30), "glb.chunks[1].chunkLength", "BIN chunk beyond the file"},
+      {with_u32(4, 1u), "glb.version", "GLB version 1"},
+      {b.substr(0, 16), "glb", "header only"},
+  };
+  for (const Case& c : cases) {
+    Error e = error_of([&] { load_face_from_memory(c.bytes, "c.glb"); }, c.what);
+    EXPECT_EQ(e.code(), ExitCode::input) << c.what << ": " << e.what();
+    EXPECT_EQ(e.field(), c.field) << c.what << ": " << e.what();
+  }
+}
+
+TEST(GltfIo, HugeAccessorWithoutBufferViewIsRefused) {
+  Gltf g = quad_gltf();
+  g.doc["accessors"].push_back({{"componentType", kFloat}, {"type", "VEC3"}, {"count", 2000000000}});
+  g.doc["meshes"][0]["primitives"][0]["attributes"]["NORMAL"] = g.doc["accessors"].size() - 1;
+  Error e = error_of([&] { load_face_from_memory(g.glb(), "huge.glb"); }, "2e9 zeros");
+  EXPECT_EQ(e.code(), ExitCode::input) << e.what();
+  EXPECT_NE(std::string(e.what()).find("accessors[3]"), std::string::npos) << e.what();
+}
+
+TEST(GltfIo, QuantizedUnnormalizedPositionsInMillimetres) {
+  // KHR_mesh_quantization: UNSIGNED_SHORT positions (not normalized) in millimetres with a node
+  // scale of 0.001, UNSIGNED_BYTE indices, BYTE normalized normals padded to 4 bytes.
+  Gltf g;
+  g.doc["extensionsUsed"] = g.doc["extensionsRequired"] = {"KHR_mesh_quantization"};
+  std::vector<uint16_t> q = {0, 0, 0, 1000, 0, 0, 1000, 1000, 0, 0, 1000, 0};
+  std::vector<int8_t> n = {0, 0, 127, 0, 0, 0, 127, 0, 0, 0, 127, 0, 0, 0, 127, 0};
+  int pos = g.accessor(bytes_of(q), kUShort, "VEC3", 4, {{"min", {0, 0, 0}}, {"max", {1000, 1000, 0}}});
+  int nor = g.accessor(bytes_of(n), kByte, "VEC3", 4, {{"normalized", true}});
+  g.doc["bufferViews"][g.doc["accessors"][nor]["bufferView"].get<int>()]["byteStride"] = 4;
+  int idx = g.accessor(bytes_of(std::vector<uint8_t>{0, 1, 2, 0, 2, 3}), kUByte, "SCALAR", 6);
+  g.mesh_node("face", {{{"attributes", {{"POSITION", pos}, {"NORMAL", nor}}}, {"indices", idx}}}, {{"scale", {0.001, 0.001, 0.001}}});
+  const std::string p = tmp_path("mm.glb");
+  g.write_glb(p);
+  FaceScene f = load_face(p);
+  for (size_t i = 0; i < 4; ++i)
+    EXPECT_LT(glm::length(f.mesh.positions[i] - glm::vec3(kQuad[3 * i], kQuad[3 * i + 1], kQuad[3 * i + 2])), 1e-6f)
+        << "vertex " << i << " in metres";
+  EXPECT_TRUE(f.normals_from_file) << "BYTE normals used";
+  EXPECT_LT(glm::length(f.mesh.normals[2] - glm::vec3(0, 0, 1)), 1e-6f) << "unit normal after the 0.001 scale";
+  FaceRig rig = test_rig(f, 2);
+  write_rigged_face(f, rig, tmp_path("mm_rigged.glb"));
+  EXPECT_EQ(load_skinned(tmp_path("mm_rigged.glb")).mesh.positions, f.mesh.positions) << "written in metres, same positions";
+  EXPECT_VALID(tmp_path("mm_rigged.glb"));
+}
+
+// A body skin for the quad: joints "spine" (root, at the origin), "head" (translation (0, 0.5, 0)),
+// "arm_l", "arm_r"; every vertex 0.25 spine + 0.75 head, except vertex 3: 0.1 spine, 0.5 arm_l,
+// 0.4 head. The inverse bind matrices move the mesh up by 2; with `node_transform` the face node
+// also has a translation, which skinning ignores.
+Gltf skinned_quad(bool node_transform = false) {
+  Gltf g;
+  json prim = quad_primitive(g);
+  std::vector<uint8_t> joints = {0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 2, 1, 0};
+  std::vector<float> weights = {0.25f, 0.75f, 0, 0, 0.25f, 0.75f, 0, 0, 0.25f, 0.75f, 0, 0, 0.1f, 0.5f, 0.4f, 0};
+  prim["attributes"]["JOINTS_0"] = g.accessor(bytes_of(joints), kUByte, "VEC4", 4);
+  prim["attributes"]["WEIGHTS_0"] = g.accessor(bytes_of(weights), kFloat, "VEC4", 4);
+  prim["targets"] = {{{"POSITION", g.positions(std::vector<float>(12, 0.125f))}}};
+  json node = {{"skin", 0}};
+  if (node_transform) node["translation"] = {7, 7, 7};
+  g.mesh_node("face", {prim}, node);
+  g.doc["meshes"][0]["weights"] = {0.0};
+  g.doc["nodes"].push_back({{"name", "spine"}, {"children", {2, 3, 4}}});
+  g.doc["nodes"].push_back({{"name", "head"}, {"translation", {0, 0.5, 0}}});
+  g.doc["nodes"].push_back({{"name", "arm_l"}, {"translation", {0.5, 0, 0}}});
+  g.doc["nodes"].push_back({{"name", "arm_r"}, {"translation", {-0.5, 0, 0}}});
+  g.doc["scenes"][0]["nodes"].push_back(1);
+  // IBM_j = inverse(world_j) * T(0, 2, 0): every joint binds the mesh 2 up.
+  std::vector<float> ibm;
+  for (glm::vec3 t : {glm::vec3(0), glm::vec3(0, 0.5f, 0), glm::vec3(0.5f, 0, 0), glm::vec3(-0.5f, 0, 0)}) {
+    glm::mat4 m(1.0f);
+    m[3] = glm::vec4(-t + glm::vec3(0, 2, 0), 1.0f);
+    ibm.insert(ibm.end(), glm::value_ptr(m), glm::value_ptr(m) + 16);
+  }
+  g.doc["skins"] = {{{"joints", {1, 2, 3, 4}}, {"inverseBindMatrices", g.accessor(bytes_of(ibm), kFloat, "MAT4", 4)}}};
+  return g;
+}
+
+// A rig like the Maskle's: root "rest", "jaw" under it, "lip" under jaw. Facial fractions: vertex 0
+// none, vertex 1 jaw 0.4, vertices 2 and 3 jaw 0.3 + lip 0.2 (the root takes the rest).
+FaceRig facial_rig(const FaceScene& f) {
+  FaceRig rig;
+  rig.joint_names = {"rest", "jaw", "lip"};
+  rig.joint_parents = {-1, 0, 1};
+  rig.joint_positions = {glm::vec3(0, 2.5f, -0.1f), glm::vec3(0.5f, 2.2f, 0), glm::vec3(0.5f, 2.0f, 0.05f)};
+  rig.joints = {{0, 0, 0, 0}, {0, 1, 0, 0}, {0, 1, 2, 0}, {0, 1, 2, 0}};
+  rig.weights = {{1, 0, 0, 0}, {0.6f, 0.4f, 0, 0}, {0.5f, 0.3f, 0.2f, 0}, {0.5f, 0.3f, 0.2f, 0}};
+  EXPECT_EQ(f.mesh.positions.size(), 4u);
+  return rig;
+}
+
+TEST(GltfIo, SkinnedFaceIsReadInItsRestPose) {
+  const std::string p = tmp_path("skinned_face.glb");
+  skinned_quad(true).write_glb(p);
+  FaceScene f = load_face(p);
+  EXPECT_EQ(f.skin, 0) << "the face's skin";
+  EXPECT_EQ(f.skin_joint_names, (std::vector<std::string>{"spine", "head", "arm_l", "arm_r"})) << "its joints";
+  for (size_t i = 0; i < 4; ++i)
+    EXPECT_LT(glm::length(f.mesh.positions[i] - glm::vec3(kQuad[3 * i], kQuad[3 * i + 1] + 2, kQuad[3 * i + 2])), 1e-6f)
+        << "vertex " << i << ": joints x inverse bind matrices (2 up), the node's translation ignored";
+}
+
+TEST(GltfIo, ExistingSkinKeepsTheBodyAndCarvesTheParent) {
+  const std::string in = tmp_path("merge_in.glb");
+  skinned_quad().write_glb(in);
+  const std::string before = read_file(in);
+  FaceScene f = load_face(in);
+  const FaceRig rig = facial_rig(f);
+  const std::string out = tmp_path("merge_out.glb");
+  RigWriteReport r = write_rigged_face(f, rig, out, RigWriteOptions{});
+  EXPECT_EQ(r.parent_joint, "head") << "head dominates where the facial weights are";
+  ASSERT_FALSE(r.warnings.empty()) << "the chosen parent is reported";
+  EXPECT_NE(r.warnings[0].find("'head'"), std::string::npos) << r.warnings[0];
+  EXPECT_EQ(read_file(in), before) << "the input is not modified";
+  SkinnedMesh s = load_skinned(out, 4);
+  ASSERT_EQ(s.joint_names, (std::vector<std::string>{"spine", "head", "arm_l", "arm_r", "jaw", "lip"}))
+      << "body joints kept in order, facial joints appended (the Maskle root is 'head')";
+  EXPECT_EQ(s.joint_parents[4], 1) << "jaw under head";
+  EXPECT_EQ(s.joint_parents[5], 4) << "lip under jaw";
+  EXPECT_LT(glm::length(s.joint_positions[4] - rig.joint_positions[1]), 1e-6f) << "jaw at its fitted position";
+  EXPECT_LT(glm::length(s.joint_positions[5] - rig.joint_positions[2]), 1e-6f) << "lip at its fitted position";
+  const float want[4][6] = {{0.25f, 0.75f, 0, 0, 0, 0},
+                            {0.25f, 0.75f * 0.6f, 0, 0, 0.75f * 0.4f, 0},
+                            {0.25f, 0.75f * 0.5f, 0, 0, 0.75f * 0.3f, 0.75f * 0.2f},
+                            // spine, arm_l, head + 2 facial joints: one free slot; the lighter
+                            // facial joint (lip) returns to head.
+                            {0.1f, 0.4f * 0.5f + 0.4f * 0.2f, 0.5f, 0, 0.4f * 0.3f, 0}};
+  for (size_t v = 0; v < 4; ++v) {
+    float sum = 0.0f;
+    for (size_t j = 0; j < 6; ++j) {
+      EXPECT_NEAR(s.weights[v * 6 + j], want[v][j], 1e-6f) << "vertex " << v << " joint " << s.joint_names[j];
+      sum += s.weights[v * 6 + j];
+    }
+    EXPECT_NEAR(sum, 1.0f, 1e-6f) << "vertex " << v << " sums to 1";
+  }
+  EXPECT_EQ(s.weights[0 * 6 + 0], 0.25f) << "body joint weights are copied exactly";
+  EXPECT_EQ(s.weights[3 * 6 + 2], 0.5f) << "body joint weights are copied exactly";
+  EXPECT_EQ(r.dropped_influences, 1u) << "the 5th influence of vertex 3";
+  // The rest pose is unchanged: the new joints bind the mesh as head does.
+  FaceScene back = load_face(out);
+  for (size_t i = 0; i < 4; ++i)
+    EXPECT_LT(glm::length(back.mesh.positions[i] - f.mesh.positions[i]), 1e-5f) << "rest pose of vertex " << i;
+  // Morph targets and the node are untouched.
+  Glb glb = read_glb(out);
+  const json& prim = glb.doc["meshes"][0]["primitives"][0];
+  ASSERT_EQ(prim["targets"].size(), 1u) << "the morph target is kept";
+  Glb orig = read_glb(in);
+  const int ta = prim["targets"][0]["POSITION"], oa = orig.doc["meshes"][0]["primitives"][0]["targets"][0]["POSITION"];
+  auto accessor_bytes = [](const Glb& g, int a) {
+    const json& bv = g.doc["bufferViews"][g.doc["accessors"][a]["bufferView"].get<int>()];
+    return g.bin.substr(bv.value("byteOffset", 0), bv["byteLength"].get<size_t>());
+  };
+  EXPECT_EQ(accessor_bytes(glb, ta), accessor_bytes(orig, oa)) << "morph target deltas byte-identical";
+  EXPECT_EQ(glb.doc["meshes"][0]["weights"], orig.doc["meshes"][0]["weights"]) << "default morph weights kept";
+  EXPECT_EQ(glb.doc["nodes"][0]["translation"], orig.doc["nodes"][0]["translation"]) << "face node untouched";
+  EXPECT_EQ(glb.doc["skins"].size(), 1u) << "the existing skin is extended, no second skin";
+  EXPECT_VALID(out);
+}
+
+TEST(GltfIo, ExistingSkinParentJointOption) {
+  const std::string in = tmp_path("merge_parent.glb");
+  skinned_quad().write_glb(in);
+  FaceScene f = load_face(in);
+  RigWriteOptions o;
+  o.parent_joint = "spine";
+  RigWriteReport r = write_rigged_face(f, facial_rig(f), tmp_path("merge_spine.glb"), o);
+  EXPECT_EQ(r.parent_joint, "spine");
+  for (const std::string& w : r.warnings)
+    EXPECT_EQ(w.find("dominates"), std::string::npos) << "a chosen parent is not a warning: " << w;
+  EXPECT_EQ(r.dropped_influences, 1u) << "vertex 3 (spine, arm_l, head + jaw, lip): lip dropped";
+  SkinnedMesh s = load_skinned(tmp_path("merge_spine.glb"), 4);
+  EXPECT_EQ(s.joint_parents[4], 0) << "jaw under spine";
+  EXPECT_NEAR(s.weights[1 * 6 + 0], 0.25f * 0.6f, 1e-6f) << "spine's share carved";
+  EXPECT_NEAR(s.weights[1 * 6 + 1], 0.75f, 1e-6f) << "head unchanged";
+  EXPECT_NEAR(s.weights[1 * 6 + 4], 0.25f * 0.4f, 1e-6f) << "jaw = spine x 0.4";
+  o.parent_joint = "neck";
+  Error e = error_of([&] { write_rigged_face(f, facial_rig(f), tmp_path("merge_neck.glb"), o); }, "unknown parent joint");
+  EXPECT_EQ(e.code(), ExitCode::usage) << e.what();
+  EXPECT_EQ(e.field(), "--parent-joint") << e.what();
+  EXPECT_NE(std::string(e.what()).find("'head'"), std::string::npos) << "lists the joints: " << e.what();
+  EXPECT_FALSE(exists(tmp_path("merge_neck.glb"))) << "no output";
+  const std::string plain = tmp_path("merge_plain.glb");
+  quad_gltf().write_glb(plain);
+  FaceScene q = load_face(plain);
+  e = error_of([&] { write_rigged_face(q, test_rig(q, 1), tmp_path("merge_plain_out.glb"), o); }, "--parent-joint without a skin");
+  EXPECT_EQ(e.code(), ExitCode::usage) << e.what();
+}
+
+TEST(GltfIo, BindMeshRigidlyToAJoint) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g)});
+  const float s = std::sqrt(0.5f);
+  g.mesh_node("eye", {quad_primitive(g)}, {{"translation", {0.3, 0.6, 0.1}}, {"rotation", {0, s, 0, s}}, {"scale", {0.1, 0.1, 0.1}}});
+  const std::string in = tmp_path("bind_in.glb");
+  g.write_glb(in);
+  FaceScene f = load_face(in, {"face"});
+  const FaceScene eye_before = load_face(in, {"eye"});
+  FaceRig rig = test_rig(f, 2);
+  RigWriteOptions o;
+  o.bind = {{"eye", "joint1"}};
+  const std::string out = tmp_path("bind_out.glb");
+  write_rigged_face(f, rig, out, o);
+  Glb glb = read_glb(out);
+  int joint1 = -1;
+  for (size_t i = 0; i < glb.doc["nodes"].size(); ++i)
+    if (glb.doc["nodes"][i].value("name", "") == "joint1") joint1 = int(i);
+  ASSERT_GE(joint1, 0);
+  ASSERT_TRUE(glb.doc["nodes"][joint1].contains("children")) << "the eye's node is a child of joint1";
+  EXPECT_EQ(glb.doc["nodes"][joint1]["children"][0], 1) << "node 1 (eye)";
+  for (const json& n : glb.doc["scenes"][0]["nodes"]) EXPECT_NE(n, 1) << "no longer a scene root";
+  const FaceScene eye_after = load_face(out, {"eye"});
+  for (size_t i = 0; i < 4; ++i)
+    EXPECT_LT(glm::length(eye_after.mesh.positions[i] - eye_before.mesh.positions[i]), 1e-6f) << "eye vertex " << i << " stays put";
+  EXPECT_VALID(out);
+  for (auto [bind, what] : {std::make_pair(std::make_pair(std::string("nose"), std::string("joint1")), "unknown mesh"),
+                            std::make_pair(std::make_pair(std::string("eye"), std::string("nope")), "unknown joint"),
+                            std::make_pair(std::make_pair(std::string("face"), std::string("joint1")), "the face mesh")}) {
+    o.bind = {bind};
+    Error e = error_of([&] { write_rigged_face(f, rig, tmp_path("bind_bad.glb"), o); }, what);
+    EXPECT_EQ(e.code(), ExitCode::usage) << what << ": " << e.what();
+    EXPECT_NE(e.field().find("--bind"), std::string::npos) << what << ": " << e.what();
+    EXPECT_FALSE(exists(tmp_path("bind_bad.glb"))) << what << ": no output";
+  }
 }
 
 // ================================================================================================

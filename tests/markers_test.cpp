@@ -82,3 +82,11 @@ TEST(Markers, DetectsSwappedAndDegenerateMarkers) {
   same.fill(glm::vec3(1, 2, 3));
   EXPECT_THROW(check_marker_geometry(same, {0, 0, 1}, "m.json"), Error) << "coincident markers";
 }
+
+// Regression (fuzz_markers): a number overflowing a double made nlohmann throw out_of_range,
+// which escaped parse_markers (the CLI said "internal error", exit 3, instead of bad input).
+TEST(Markers, NumberOverflowIsABadFile) {
+  const std::string text = R"({"markers": {"mouth_corner_left": 45e531}})";
+  EXPECT_NE(error_of(text).find("out of range"), std::string::npos) << "input error naming the problem";
+  EXPECT_NE(error_of(text).find("m.json"), std::string::npos) << "names the file";
+}

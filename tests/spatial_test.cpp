@@ -260,3 +260,35 @@ TEST(TriangleTree, ConcurrentQueriesMatchSingleThread) {
 
 }  // namespace
 }  // namespace maskle
+
+namespace maskle {
+namespace {
+
+// The region-first tree (built from the triangles near some points, the rest on demand) answers
+// as the whole-mesh tree does, for queries inside and far outside the region.
+TEST(TriangleTree, RegionTreeAnswersAsTheWholeTree) {
+  const TriMesh& m = sphere();
+  TriangleTree whole(m.positions, m.triangles);
+  std::vector<glm::vec3> near;
+  for (size_t v = 0; v < m.positions.size(); ++v)
+    if (m.positions[v].z > 0.8f) near.push_back(m.positions[v]);  // a cap around +Z
+  ASSERT_FALSE(near.empty());
+  TriangleTree region(m.positions, m.triangles, near, 0.1f);
+  EXPECT_LT(region.region_triangles(), m.triangles.size()) << "the region is a part of the mesh";
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-2.5f, 2.5f);
+  for (int q = 0; q < 600; ++q) {
+    glm::vec3 a(u(rng), u(rng), u(rng)), b(u(rng), u(rng), u(rng)), c(u(rng), u(rng), u(rng));
+    if (q % 2 == 0) a = glm::vec3(0, 0, 1) + 0.2f * a;  // half the queries start near the cap
+    EXPECT_NEAR(region.closest(a).distance, whole.closest(a).distance, 1e-6f) << "query " << q;
+    float tw = -1, tr = -1;
+    bool hw = whole.intersects_segment(a, b, &tw), hr = region.intersects_segment(a, b, &tr);
+    ASSERT_EQ(hr, hw) << "segment " << q;
+    if (hw) EXPECT_NEAR(tr, tw, 1e-6f) << "segment " << q;
+    EXPECT_EQ(region.intersects_triangle(a, b, c), whole.intersects_triangle(a, b, c)) << "triangle " << q;
+  }
+  EXPECT_TRUE(region.outside_built()) << "far queries needed the rest of the mesh";
+}
+
+}  // namespace
+}  // namespace maskle

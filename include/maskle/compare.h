@@ -44,3 +44,12 @@ CompareResult compare_skins(const SkinnedMesh& gold, const SkinnedMesh& result, 
 std::vector<double> grouped_weights(const SkinnedMesh& skin);
 
 }  // namespace maskle
+
+namespace maskle {
+
+// The benchmark's untruncated gold weights (../shared/bench/README.md: raw little-endian float32,
+// #V rows x 8 columns rest + facial_bone_names()). Replaces gold's joints and weights with them.
+// Throws Error(input, path, ...) when the size is not #V x 8.
+void use_gold_weights_f32(SkinnedMesh& gold, const std::string& path);
+
+}  // namespace maskle

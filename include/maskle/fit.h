@@ -36,6 +36,9 @@ struct FitOptions {
   TransferOptions transfer_options;
   SmoothOptions smooth;
   EnvelopeOptions envelope;
+  // Fill FitResult::dense_weights (#V x #J floats). Callers that only write the rig turn it off:
+  // at millions of vertices it is the largest array of the run (docs/performance.md).
+  bool keep_dense_weights = true;
 };
 
 // The options of a method: the stage settings it decides (placement in front or on the face,
@@ -52,7 +55,8 @@ struct StageReport {
 
 struct FitResult {
   FaceRig rig;                              // joints + finished skin weights, ready to write
-  std::vector<float> dense_weights;         // #V x #J (face vertices, unwelded order)
+  std::vector<float> dense_weights;         // #V x #J (face vertices, unwelded order); empty when
+                                            // FitOptions::keep_dense_weights is off
   std::vector<glm::vec3> fitted_mask;       // the mask's fitted vertices, world space
   Placement placement;
   std::vector<StageReport> stages;

@@ -16,7 +16,8 @@
 namespace maskle {
 
 struct FaceLoadOptions {
-  std::string mesh_name;  // pick the mesh with this name; empty: the largest triangle mesh
+  std::string mesh_name;  // pick the mesh with this name (its first node in scene order)
+  std::string node_name = {};  // or the node with this name (not both); both empty: the largest triangle mesh
 };
 
 // The face to rig: world-space geometry of one mesh node (all its triangle primitives
@@ -31,6 +32,10 @@ struct FaceScene {
   glm::mat4 world{1.0f};               // world matrix of the face node
   std::vector<uint32_t> primitive_vertex_offsets;  // #primitives + 1, into mesh.positions
   std::vector<std::string> warnings;   // e.g. "several triangle meshes; picked 'face'"
+  // A face that already has a skin (a character rigged for the body): its skin index, -1 when
+  // none, and the names of its joints. The geometry is then the skin's rest pose.
+  int skin = -1;
+  std::vector<std::string> skin_joint_names;
 
   struct Document;                     // the tinygltf model, opaque here
   std::shared_ptr<Document> document;
@@ -40,6 +45,9 @@ struct FaceScene {
 // a file that is not glTF, no triangle mesh (or no mesh named mesh_name), bad accessors,
 // non-finite positions.
 FaceScene load_face(const std::string& path, const FaceLoadOptions& options = {});
+// The same from the bytes of a .glb or .gltf held in memory; `name` names it in errors. URIs
+// other than data URIs (external .bin, images) are an input error: nothing is read from disk.
+FaceScene load_face_from_memory(const std::string& bytes, const std::string& name, const FaceLoadOptions& options = {});
 
 // The rig to add to the face.
 struct FaceRig {
@@ -58,12 +66,43 @@ struct FaceRig {
 // directory and renamed. Throws Error(output, path, ...) when it cannot write.
 void write_rigged_face(const FaceScene& face, const FaceRig& rig, const std::string& path);
 
+struct RigWriteOptions {
+  // A face that already has a skin (FaceScene::skin >= 0) keeps its joints and weights; the
+  // facial joints are added under this joint of that skin (the Maskle's root joint becomes it)
+  // and the facial weights are carved out of its share: facial joint j gets w_parent * f_j, the
+  // parent keeps w_parent * (1 - sum f), other joints are unchanged. A vertex keeps at most 4
+  // influences per JOINTS/WEIGHTS set it had; facial influences that do not fit are dropped
+  // (lightest first) and their weight returns to the parent. Empty: the joint with the largest
+  // sum over the vertices of (its weight x the vertex's facial weight). Given for a face without
+  // a skin: Error(usage).
+  std::string parent_joint;
+  // Rigid bindings: every scene node using the mesh named `first` (eyeballs, teeth, tongue)
+  // becomes a child of the joint named `second` (a facial joint or one of the existing skin),
+  // its world transform unchanged. Error(usage) for an unknown mesh or joint, the face mesh, a
+  // skinned mesh, or a joint inside that mesh's node.
+  std::vector<std::pair<std::string, std::string>> bind;
+};
+struct RigWriteReport {
+  std::string parent_joint;         // the joint the facial joints went under (existing skin only)
+  size_t dropped_influences = 0;    // facial influences dropped for want of a slot
+  std::vector<std::string> warnings;
+};
+// The checks of `options` that need only the names (done again by write_rigged_face): lets the
+// CLI refuse a bad --parent-joint or --bind before fitting. Throws Error(usage) as described above.
+void check_rig_write_options(const FaceScene& face, const std::vector<std::string>& rig_joint_names,
+                             const RigWriteOptions& options);
+// write_rigged_face with options; the 3-argument form uses the defaults.
+RigWriteReport write_rigged_face(const FaceScene& face, const FaceRig& rig, const std::string& path,
+                                 const RigWriteOptions& options);
+
 // Writes the input unchanged through the same writer (the I/O floor of the benchmarks).
 void write_unchanged(const FaceScene& face, const std::string& path);
 
 // Loads a Maskle (.glb/.gltf): first skinned mesh node; extras as in docs/formats.md.
 // Throws Error(input, path, field) when the skin, the weights or the extras are missing or bad.
 Maskle load_maskle(const std::string& path);
+// The same from bytes in memory (data URIs only, as load_face_from_memory).
+Maskle load_maskle_from_memory(const std::string& bytes, const std::string& name);
 // Writes a Maskle as .glb/.gltf (a skinned mesh whose joints sit at the anchors' positions).
 void write_maskle(const Maskle& maskle, const std::string& path);
 

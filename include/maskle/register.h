@@ -16,12 +16,21 @@ namespace maskle {
 class TriangleTree;
 
 struct RegisterOptions {
-  int iterations = 8;             // closest-point / smooth-displacement rounds
-  float stiffness = 1.0f;         // Laplacian regularisation of the displacement field, first round
-  float stiffness_decay = 0.5f;   // multiplied each round
+  int iterations = 30;            // closest-point / smooth-displacement rounds
+  float stiffness = 1e5f;         // bi-Laplacian regularisation of the displacement field, first round
+  float stiffness_decay = 0.7f;   // multiplied each round: stiff (nearly affine) first, then follow the face
   float max_distance = 0.15f;     // closest points farther than this (face-size units) are ignored
   float min_normal_dot = 0.5f;    // closest points whose normal disagrees more are ignored
   float marker_weight = 100.0f;   // weight of the landmark = marker constraints
+  // Feature-aware matching: > 0 matches each mask vertex to the face vertex (among its
+  // `neighbours` nearest) minimising |x - q|^2 + (normal_weight * S)^2 |n_x - n_q|^2, so creases
+  // (lip borders, nose wings, the chin fold) meet their like; 0 = plain closest surface point.
+  float normal_weight = 0.3f;
+  uint32_t neighbours = 16;
+  // Rounds (from the first) that use feature-aware matching; later rounds use the closest surface
+  // point. Fewer rounds help re-meshed coarse faces and hurt MakeHuman-topology ones (measured in
+  // docs/algorithms/register.md), so the default keeps matching in every round.
+  int feature_rounds = 30;
 };
 
 struct RegisterStats {

@@ -18,6 +18,8 @@ struct Command {
 Command add_fit(CLI::App& root);
 Command add_compare(CLI::App& root);
 Command add_bake(CLI::App& root);
+Command add_batch(CLI::App& root);
+Command add_preview(CLI::App& root);
 
 // The bundled default Maskle: $MASKLE_MASKLES/default.glb, then maskles/ next to the executable,
 // then ../share/maskle/maskles/ (installed), then the source tree. Throws Error(input) if none.

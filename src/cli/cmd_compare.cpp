@@ -1,6 +1,8 @@
 // maskle compare: a result's weights against a gold-standard rig (the paper's Table 1 measure).
 #include <cstdio>
 
+#include <unistd.h>
+
 #include "cli.h"
 #include "maskle/compare.h"
 #include "maskle/error.h"
@@ -11,7 +13,7 @@ namespace maskle::cli {
 namespace {
 
 struct CompareArgs {
-  std::string gold, result;
+  std::string gold, result, gold_weights;
   double max_mean = -1.0;
   bool json = false;
 };
@@ -34,12 +36,20 @@ nlohmann::ordered_json to_json(const CompareResult& r) {
 
 int run_compare(const CompareArgs& a) {
   SkinnedMesh gold = load_skinned(a.gold);
+  // The benchmark keeps the untruncated gold weights beside gold.glb: score against those.
+  std::string f32 = a.gold_weights;
+  if (f32.empty()) {
+    std::string dir = a.gold.find('/') == std::string::npos ? "." : a.gold.substr(0, a.gold.find_last_of('/'));
+    if (access((dir + "/gold_weights.f32").c_str(), R_OK) == 0) f32 = dir + "/gold_weights.f32";
+  }
+  if (!f32.empty()) use_gold_weights_f32(gold, f32);
   SkinnedMesh result = load_skinned(a.result, uint32_t(gold.mesh.positions.size()));
   CompareResult r = compare_skins(gold, result, a.gold, a.result);
   if (a.json) {
     nlohmann::ordered_json j = to_json(r);
     j["gold"] = a.gold;
     j["result"] = a.result;
+    j["gold_weights"] = f32;
     std::printf("%s\n", j.dump(2).c_str());
   } else {
     std::printf("%-16s %8s %8s\n", "bone", "mean %", "max");
@@ -69,6 +79,8 @@ Command add_compare(CLI::App& root) {
   CLI::App* c = root.add_subcommand("compare", "Score a rigged face against a gold-standard rig (mean weight error per bone)");
   c->add_option("--gold", args->gold, "Gold-standard rigged face (.glb/.gltf)")->required();
   c->add_option("--result", args->result, "Rigged result to score (same vertices, same order)")->required();
+  c->add_option("--gold-weights", args->gold_weights,
+                 "Untruncated gold weights (#V x 8 float32); default: gold_weights.f32 beside the gold file if present");
   c->add_option("--max-mean", args->max_mean, "Fail with exit code 5 when the facial mean exceeds PCT")->check(CLI::Range(0.0, 100.0));
   c->add_flag("--json", args->json, "Print the scores as JSON");
   return {c, [args]() { return run_compare(*args); }};

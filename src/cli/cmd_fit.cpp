@@ -7,18 +7,21 @@
 #include "maskle/file_util.h"
 #include "maskle/gltf_io.h"
 #include "maskle/markers.h"
+#include "maskle/preview.h"
 
 namespace maskle::cli {
 
 namespace {
 
 struct FitArgs {
-  std::string input, markers, output, maskle, mesh, report, method = "maskle", transfer = "rays";
+  std::string input, markers, output, maskle, mesh, node, parent_joint, report, preview, method = "maskle", transfer = "rays";
+  std::vector<std::string> bind;  // MESH=JOINT
   int smooth = -1;
   int max_iterations = -1;
   int threads = 0;
   int reg_iterations = -1;
-  float reg_stiffness = -1.0f, reg_decay = -1.0f, reg_normal = -2.0f;
+  float reg_stiffness = -1.0f, reg_decay = -1.0f, reg_normal = -2.0f, reg_feature = -1.0f;
+  int reg_feature_rounds = -1;
   bool verbose = false;
   bool quiet = false;
 };
@@ -33,7 +36,16 @@ int run_fit(const FitArgs& a) {
     throw Error(ExitCode::usage, a.output, "--output", "the output path is the input; choose another file");
   if (same_file(a.markers, a.output) || (!a.maskle.empty() && same_file(a.maskle, a.output)))
     throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs; choose another file");
+  RigWriteOptions write_options;
+  write_options.parent_joint = a.parent_joint;
+  for (const std::string& b : a.bind) {
+    const std::string::size_type eq = b.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == b.size())
+      throw Error(ExitCode::usage, "", "--bind", "'" + b + "' is not MESH=JOINT");
+    write_options.bind.emplace_back(b.substr(0, eq), b.substr(eq + 1));
+  }
   FitOptions options = fit_options_for(a.method == "paper" ? Method::paper : Method::maskle);
+  options.keep_dense_weights = false;  // the CLI writes the finished skin only (saves #V x #J floats)
   options.transfer = a.transfer == "envelope" ? TransferKind::envelope : TransferKind::rays;
   if (a.smooth >= 0) options.smooth.iterations = a.smooth;
   if (a.max_iterations >= 0) options.shrink.max_iterations = a.max_iterations;
@@ -41,6 +53,8 @@ int run_fit(const FitArgs& a) {
   if (a.reg_stiffness >= 0.0f) options.registration.stiffness = a.reg_stiffness;
   if (a.reg_decay >= 0.0f) options.registration.stiffness_decay = a.reg_decay;
   if (a.reg_normal >= -1.0f) options.registration.min_normal_dot = a.reg_normal;
+  if (a.reg_feature >= 0.0f) options.registration.normal_weight = a.reg_feature;
+  if (a.reg_feature_rounds >= 0) options.registration.feature_rounds = a.reg_feature_rounds;
   const std::string maskle_path = a.maskle.empty() ? default_maskle_path() : a.maskle;
 
   std::vector<StageReport> stages;
@@ -49,9 +63,11 @@ int run_fit(const FitArgs& a) {
   if (progress) progress("load", 0.0);
   FaceLoadOptions lo;
   lo.mesh_name = a.mesh;
+  lo.node_name = a.node;
   FaceScene face = load_face(a.input, lo);
   MarkerIndices markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
   Maskle maskle = load_maskle(maskle_path);
+  check_rig_write_options(face, maskle.joint_names, write_options);
   {
     StageReport r;
     r.name = "load";
@@ -84,13 +100,23 @@ int run_fit(const FitArgs& a) {
 
   auto tw = std::chrono::steady_clock::now();
   if (progress) progress("write", 0.0);
-  write_rigged_face(face, result.rig, a.output);
+  const RigWriteReport written = write_rigged_face(face, result.rig, a.output, write_options);
   if (progress) progress("write", 1.0);
+  if (!a.preview.empty()) {
+    PreviewOptions po;
+    po.result_file = a.output;
+    const std::string png = write_fit_preview(face, result, maskle, a.preview, po);
+    if (a.verbose) std::fprintf(stderr, "preview: %s\n", png.c_str());
+  }
+  for (const std::string& w : written.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
+  result.warnings.insert(result.warnings.end(), written.warnings.begin(), written.warnings.end());
   {
     StageReport r;
     r.name = "write";
     r.seconds = seconds_since(tw);
-    r.counts = {{"vertices", double(face.mesh.positions.size())}, {"joints", double(result.rig.joint_names.size())}};
+    r.counts = {{"vertices", double(face.mesh.positions.size())}, {"joints", double(result.rig.joint_names.size())},
+                {"existing_skin_joints", double(face.skin_joint_names.size())},
+                {"dropped_influences", double(written.dropped_influences)}};
     stages.push_back(r);
   }
   const double total = seconds_since(t0);
@@ -149,23 +175,32 @@ Command add_fit(CLI::App& root) {
   c->add_option("-i,--input", args->input, "Face to rig (.glb or .gltf)")->required()->group("Input");
   c->add_option("-m,--markers", args->markers, "Markers JSON: ten vertex indices (docs/formats.md)")->required()->group("Input");
   c->add_option("--maskle", args->maskle, "Maskle (.glb/.gltf); default: the bundled maskles/default.glb")->group("Input");
-  c->add_option("--mesh", args->mesh, "Name of the face mesh; default: the largest triangle mesh")->group("Input");
+  CLI::Option* mesh = c->add_option("--mesh", args->mesh, "Name of the face mesh; default: the largest triangle mesh")->group("Input");
+  c->add_option("--node", args->node, "Name of the face's node (instead of --mesh)")->excludes(mesh)->group("Input");
+  c->add_option("--parent-joint", args->parent_joint,
+                "Face with a skin: the joint the facial joints go under; default: the joint that dominates the face")
+      ->group("Input");
+  c->add_option("--bind", args->bind, "MESH=JOINT: bind a separate mesh (eyeball, teeth) rigidly to a joint; repeatable")
+      ->group("Input");
   c->add_option("-o,--output", args->output, "Rigged face (.glb, or .gltf with a .bin beside it)")->required()->group("Output");
   c->add_option("--report", args->report, "Write the settings, placement and per-stage counts and times as JSON")->group("Output");
+  c->add_option("--preview", args->preview, "Write DIR/preview.png: a contact sheet of the rig with the fitted Maskle (docs/preview.md)")->group("Output");
   c->add_flag("-v,--verbose", args->verbose, "Print the resolved settings and one line per stage")->group("Output");
   c->add_flag("-q,--quiet", args->quiet, "No progress line")->group("Output");
   c->add_option("--method", args->method, "maskle (default: registration + robust transfer) or paper (the paper exactly)")
       ->check(CLI::IsMember({"maskle", "paper"}))->group("Algorithm");
   c->add_option("--transfer", args->transfer, "rays (Maskle weight transfer) or envelope (the baseline)")
       ->check(CLI::IsMember({"rays", "envelope"}))->group("Algorithm");
-  c->add_option("--smooth", args->smooth, "Weight smoothing iterations (default: 1, paper: 2; 0 = none)")
+  c->add_option("--smooth", args->smooth, "Weight smoothing iterations (default: 0, paper: 2)")
       ->check(CLI::Range(0, 1000))->group("Algorithm");
   c->add_option("--max-iterations", args->max_iterations, "Bound of the shrinking iterations (default 2000)")
       ->check(CLI::Range(0, 1000000))->group("Algorithm");
-  c->add_option("--reg-iterations", args->reg_iterations, "Registration rounds (default 8)")->check(CLI::Range(0, 1000))->group("Algorithm");
-  c->add_option("--reg-stiffness", args->reg_stiffness, "Registration stiffness of the first round (default 1)")->check(CLI::Range(0.0, 1e9))->group("Algorithm");
-  c->add_option("--reg-decay", args->reg_decay, "Registration stiffness factor per round (default 0.5)")->check(CLI::Range(0.0, 1.0))->group("Algorithm");
+  c->add_option("--reg-iterations", args->reg_iterations, "Registration rounds (default 30)")->check(CLI::Range(0, 1000))->group("Algorithm");
+  c->add_option("--reg-stiffness", args->reg_stiffness, "Registration stiffness of the first round (default 1e5)")->check(CLI::Range(0.0, 1e9))->group("Algorithm");
+  c->add_option("--reg-decay", args->reg_decay, "Registration stiffness factor per round (default 0.7)")->check(CLI::Range(0.0, 1.0))->group("Algorithm");
   c->add_option("--reg-normal", args->reg_normal, "Registration: minimum normal agreement of a match (default 0.5)")->check(CLI::Range(-1.0, 1.0))->group("Algorithm");
+  c->add_option("--reg-feature", args->reg_feature, "Registration: weight of normals in matching, face-size units (default 0.3; 0 = closest point)")->check(CLI::Range(0.0, 100.0))->group("Algorithm");
+  c->add_option("--reg-feature-rounds", args->reg_feature_rounds, "Registration: rounds using feature-aware matching before closest point (default 30)")->check(CLI::Range(0, 1000))->group("Algorithm");
   c->add_option("-j,--threads", args->threads, "Worker threads (default: all cores); results do not depend on it")
       ->check(CLI::Range(0, 4096))->group("Performance");
   return {c, [args]() { return run_fit(*args); }};

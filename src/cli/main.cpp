@@ -88,10 +88,11 @@ int main(int argc, char** argv) {
   using namespace maskle;
   cli::program_path = argc > 0 ? argv[0] : "maskle";
   CLI::App app{"maskle " MASKLE_VERSION ": automatic facial rigging with the Maskle (Evans et al. 2009)\n"
-               "Exit codes: 0 ok, 1 usage, 2 bad input, 3 could not fit, 4 cannot write output, 5 score gate exceeded"};
+               "Exit codes: 0 ok, 1 usage, 2 bad input, 3 could not fit, 4 cannot write output, 5 score gate exceeded, 6 a batch character failed"};
   app.require_subcommand(1);
   app.set_version_flag("--version", MASKLE_VERSION);
-  std::vector<cli::Command> commands = {cli::add_fit(app), cli::add_compare(app), cli::add_bake(app)};
+  std::vector<cli::Command> commands = {cli::add_fit(app), cli::add_compare(app), cli::add_bake(app),
+                                        cli::add_batch(app), cli::add_preview(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -47,7 +47,7 @@ node -e '
 const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
 if (r.n_vertices !== 4491) { console.error("vertex count " + r.n_vertices); process.exit(1); }
 if (r.missing_joints.length) { console.error("missing " + r.missing_joints); process.exit(1); }
-if (!(r.case_mean < 2.0)) { console.error("case_mean " + r.case_mean); process.exit(1); }' "$tmp/score.json" && pass "caricature scored under 2% with all seven joints" || fail "score $(cat "$tmp/score.json")"
+if (!(r.case_mean < 1.0)) { console.error("case_mean " + r.case_mean); process.exit(1); }' "$tmp/score.json" && pass "caricature scored under 1% with all seven joints" || fail "score $(cat "$tmp/score.json")"
 expect 5 "compare --max-mean gate" "exceeds --max-mean" -- "$bin" compare --gold "$car/gold.glb" --result "$tmp/paper.glb" --max-mean 0.01
 
 # --- determinism: same bytes whatever the thread count
@@ -87,8 +87,11 @@ if [ -d "$cases" ]; then
     m=""
     case $n in bento*) [ -f "$root/maskles/bento_ruth2.glb" ] && m="--maskle $root/maskles/bento_ruth2.glb" ;; esac
     if "$bin" fit -i "$c/face.glb" -m "$c/markers.json" $m -o "$tmp/case_$n.glb" 2>"$tmp/err"; then
-      if validate "$tmp/case_$n.glb" >"$tmp/val" 2>&1 && "$bin" compare --gold "$c/gold.glb" --result "$tmp/case_$n.glb" >/dev/null 2>&1; then
-        pass "bench case $n: fits, validates, same vertices, seven joints"
+      # The issue's per-face targets: MakeHuman faces at most 1.6%, Bento heads at most 3.0%.
+      gate=1.6; case $n in bento*) gate=3.0 ;; esac
+      if validate "$tmp/case_$n.glb" >"$tmp/val" 2>&1 &&
+         "$bin" compare --gold "$c/gold.glb" --result "$tmp/case_$n.glb" --max-mean $gate --json >"$tmp/case_$n.json" 2>"$tmp/val"; then
+        pass "bench case $n: fits, validates, same vertices, seven joints, under $gate%"
       else
         fail "bench case $n: $(cat "$tmp/val")"
       fi
@@ -96,6 +99,12 @@ if [ -d "$cases" ]; then
       fail "bench case $n: $(cat "$tmp/err")"
     fi
   done
+  # The MakeHuman average target (at most 0.8%) over every mh_* case.
+  node -e '
+let s = 0, n = 0;
+for (const f of process.argv.slice(1)) { s += JSON.parse(require("fs").readFileSync(f)).case_mean; n++; }
+console.log("MakeHuman mean " + (s / n).toFixed(3) + "% over " + n + " faces");
+process.exit(n > 0 && s / n <= 0.8 ? 0 : 1);' "$tmp"/case_mh_*.json && pass "MakeHuman mean at most 0.8%" || fail "MakeHuman mean above 0.8%"
 else
   echo "skip bench cases: $cases not present"
 fi

@@ -1,0 +1,124 @@
+// Batch mode (docs/batch.md): a manifest of characters, each fitted, written and optionally scored
+// against a gold rig, in parallel jobs sharing each Maskle read-only; shards for build farms and
+// the summary JSON that records every character's status, reason and stats.
+#pragma once
+#include <atomic>
+#include <cstddef>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "maskle/fit.h"
+
+namespace maskle {
+
+// One character of a manifest. Paths are resolved against the manifest's directory; `maskle` and
+// `gold` may be empty (the default Maskle; no scoring).
+struct BatchEntry {
+  std::string name, face, markers, maskle, output, gold;
+};
+
+struct Manifest {
+  std::string path;                 // the manifest file (names it in errors and in the summary)
+  std::vector<BatchEntry> entries;  // in manifest order
+};
+
+// {"characters": [{"name", "face", "markers", "maskle"?, "output", "gold"?}, ...]}. Throws
+// Error(input, file, "characters[3].face") for syntax errors, missing or non-string fields, unknown
+// fields, duplicate names or outputs, an output that is another entry's input. `base_dir` is prepended to relative paths ("" keeps them).
+Manifest parse_manifest_json(const std::string& text, const std::string& file, const std::string& base_dir);
+// CSV: a header row naming the columns (name, face, markers, output required; maskle, gold
+// optional; any order), one row per character, empty cells for absent optional values, RFC 4180
+// double quotes. Errors name "line N" and the column, e.g. Error(input, file, "line 4: face").
+Manifest parse_manifest_csv(const std::string& text, const std::string& file, const std::string& base_dir);
+// Reads `path` (CSV when it ends in .csv, JSON otherwise), relative paths against its directory.
+Manifest load_manifest(const std::string& path);
+
+// --shard i/N: entry k belongs to shard i when k % N == i - 1 (1 <= i <= N).
+struct Shard {
+  int index = 1;
+  int count = 1;
+};
+// Parses "i/N"; throws Error(usage, "", "--shard") for anything else or i outside 1..N.
+Shard parse_shard(const std::string& text);
+// The manifest indices of shard `s` of a manifest with `n` entries, ascending.
+std::vector<size_t> shard_indices(size_t n, const Shard& s);
+
+// --skip-existing: true when `output` exists and its modification time is later than every input's.
+// A missing input gives false (the character runs and reports the problem).
+bool output_up_to_date(const std::string& output, const std::vector<std::string>& inputs);
+
+enum class BatchStatus { ok, failed, skipped };
+const char* status_name(BatchStatus s);
+
+struct BatchScore {
+  double case_mean = 0.0;           // compare's facial mean, %
+  double rest = 0.0;                // the rest group's mean, %
+  double max_abs_diff = 0.0;        // worst vertex's largest facial difference (0..1)
+  double dominant_agreement = 0.0;  // 0..1
+  unsigned scored_vertices = 0;
+};
+
+struct BatchItem {
+  size_t index = 0;                 // position in the manifest
+  BatchEntry entry;                 // as resolved (maskle: the file actually used)
+  BatchStatus status = BatchStatus::failed;
+  std::string reason;               // one line; empty when ok
+  int exit_code = 0;                // the code `maskle fit`/`compare` would have exited with
+  unsigned vertices = 0;
+  std::vector<std::pair<std::string, double>> stages;  // stage name -> seconds, in order
+  double total_seconds = 0.0;
+  bool has_score = false;
+  BatchScore score;
+  bool gate_exceeded = false;       // score.case_mean > max_mean
+  std::vector<std::string> warnings;
+};
+
+struct BatchSummary {
+  std::string manifest;
+  size_t manifest_entries = 0;      // entries in the whole manifest
+  std::string shard;                // "i/N", or "merged"
+  std::string method = "maskle";
+  int jobs = 1;
+  double max_mean = -1.0;           // < 0: no gate
+  double wall_seconds = 0.0;        // merged: the longest shard
+  std::vector<BatchItem> items;     // ascending manifest index
+  std::vector<size_t> missing;      // merged: manifest indices no shard reported
+};
+
+// 6 (ExitCode::batch) if any item failed or any entry is missing, else 5 (ExitCode::gate) if any
+// exceeded the gate, else 0.
+int batch_exit_code(const BatchSummary& s);
+
+struct BatchOptions {
+  int jobs = 0;                     // parallel characters; 0 = hardware cores
+  Shard shard;
+  bool skip_existing = false;
+  double max_mean = -1.0;           // < 0: no gate
+  Method method = Method::maskle;
+  std::string method_name = "maskle";
+  // Maskle for entries without one; called at most once, only when some entry needs it (may throw).
+  std::function<std::string()> default_maskle;
+  // Called after each character finishes (serialised; from a worker thread): the item, how many are
+  // done (including skipped), failed, and the number of characters in this run.
+  std::function<void(const BatchItem&, size_t done, size_t failed, size_t total)> on_finished;
+  // When set and true (e.g. from a SIGINT/SIGTERM handler), characters not yet started are recorded
+  // as failed ("not run: the batch was interrupted"); running ones finish and write atomically.
+  const std::atomic<bool>* cancel = nullptr;
+};
+
+// Runs the shard of the manifest. Never throws for a character's failure: it is recorded in its
+// item. An output's missing directories are created; with a gold rig the written (or, skipped, the
+// existing) output is scored like `maskle compare`, with gold_weights.f32 beside the gold when present. Each Maskle file is loaded once and shared read-only by all jobs. While it runs, the inner
+// parallelism of each fit is limited to max(1, cores / jobs) threads (process-wide).
+BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options);
+
+// The summary JSON (docs/batch.md) and back. parse_summary throws Error(input, file, field).
+std::string summary_to_json(const BatchSummary& s);
+BatchSummary parse_summary(const std::string& text, const std::string& file);
+// Merges shard summaries of one manifest: items by manifest index, `missing` the indices none has.
+// Throws Error(input, files[k], ...) when the manifests differ or two summaries report one entry.
+BatchSummary merge_summaries(const std::vector<BatchSummary>& summaries, const std::vector<std::string>& files);
+
+}  // namespace maskle

@@ -1,0 +1,109 @@
+// maskle preview: a contact sheet of a rigged face (shaded, heatmaps, expressions; with --gold the
+// comparison and the weight profile), rendered on the CPU and written as PNG.
+#include <chrono>
+#include <cstdio>
+
+#include <unistd.h>
+
+#include "cli.h"
+#include "maskle/compare.h"
+#include "maskle/error.h"
+#include "maskle/file_util.h"
+#include "maskle/gltf_io.h"
+#include "maskle/preview.h"
+
+namespace maskle::cli {
+
+namespace {
+
+struct PreviewArgs {
+  std::string input, output, gold, gold_weights, profile_bone = "lower_lip";
+  int tile = 256;
+  int columns = 4;
+  int threads = 0;
+  bool verbose = false;
+  bool quiet = false;
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+int run_preview(const PreviewArgs& a) {
+  auto threads = limit_threads(a.threads);
+  if (same_file(a.input, a.output) || (!a.gold.empty() && same_file(a.gold, a.output)))
+    throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs; choose another file");
+  Progress progress = terminal_progress(!a.quiet && !a.verbose);
+  auto t0 = std::chrono::steady_clock::now();
+  if (progress) progress("load", 0.0);
+  SkinnedMesh gold;
+  std::string f32 = a.gold_weights;
+  if (!a.gold.empty()) {
+    gold = load_skinned(a.gold);
+    // As compare does: the benchmark keeps the untruncated gold weights beside gold.glb.
+    if (f32.empty()) {
+      const std::string dir = a.gold.find('/') == std::string::npos ? "." : a.gold.substr(0, a.gold.find_last_of('/'));
+      if (access((dir + "/gold_weights.f32").c_str(), R_OK) == 0) f32 = dir + "/gold_weights.f32";
+    }
+    if (!f32.empty()) use_gold_weights_f32(gold, f32);
+  } else if (!a.gold_weights.empty()) {
+    throw Error(ExitCode::usage, a.gold_weights, "--gold-weights", "needs --gold");
+  }
+  SkinnedMesh result = load_skinned(a.input, a.gold.empty() ? 0u : uint32_t(gold.mesh.positions.size()));
+  const double load_s = seconds_since(t0);
+
+  PreviewOptions o;
+  o.tile = a.tile;
+  o.columns = a.columns;
+  o.profile_bone = a.profile_bone;
+  o.result_file = a.input;
+  o.gold_file = a.gold;
+  if (a.verbose)
+    std::fprintf(stderr, "maskle preview: input %s (%zu vertices, %zu joints)%s%s%s%s, tile %d, columns %d%s%s\n",
+                 a.input.c_str(), result.mesh.positions.size(), result.joint_names.size(),
+                 a.gold.empty() ? "" : ", gold ", a.gold.c_str(), f32.empty() ? "" : ", gold weights ", f32.c_str(),
+                 o.tile, o.columns, a.gold.empty() ? "" : ", profile ", a.gold.empty() ? "" : o.profile_bone.c_str());
+  auto t1 = std::chrono::steady_clock::now();
+  if (progress) progress("render", 0.0);
+  const Image sheet = render_preview_image(result, a.gold.empty() ? nullptr : &gold, nullptr, o);
+  const double render_s = seconds_since(t1);
+  auto t2 = std::chrono::steady_clock::now();
+  if (progress) progress("write", 0.0);
+  const std::string png = encode_png(sheet);
+  write_file_atomic(a.output, png);
+  if (progress) progress("write", 1.0);
+  if (a.verbose) {
+    std::fprintf(stderr, "load: vertices=%zu, triangles=%zu (%.3f s)\n", result.mesh.positions.size(),
+                 result.mesh.triangles.size(), load_s);
+    std::fprintf(stderr, "render: width=%d, height=%d (%.3f s)\n", sheet.width, sheet.height, render_s);
+    std::fprintf(stderr, "write: bytes=%zu (%.3f s)\n", png.size(), seconds_since(t2));
+  }
+  return 0;
+}
+
+}  // namespace
+
+Command add_preview(CLI::App& root) {
+  auto args = std::make_shared<PreviewArgs>();
+  CLI::App* c = root.add_subcommand(
+      "preview", "Render a contact sheet of a rigged face: shaded, weight heatmaps, expressions; with --gold the comparison");
+  c->add_option("-i,--input", args->input, "Rigged face (.glb/.gltf), e.g. the output of maskle fit")->required()->group("Input");
+  c->add_option("--gold", args->gold, "Gold-standard rig of the same face: side-by-side heatmaps, error map, weight profile")
+      ->group("Input");
+  c->add_option("--gold-weights", args->gold_weights,
+                "Untruncated gold weights (#V x 8 float32); default: gold_weights.f32 beside the gold file if present")
+      ->group("Input");
+  c->add_option("-o,--output", args->output, "The contact sheet (PNG)")->required()->group("Output");
+  c->add_flag("-v,--verbose", args->verbose, "Print the inputs, the settings and one line per stage")->group("Output");
+  c->add_flag("-q,--quiet", args->quiet, "No progress line")->group("Output");
+  c->add_option("--tile", args->tile, "Size of one view in pixels, its label included (default 256)")
+      ->check(CLI::Range(64, 1024))->group("Sheet");
+  c->add_option("--columns", args->columns, "Views per row (default 4)")->check(CLI::Range(2, 8))->group("Sheet");
+  c->add_option("--profile-bone", args->profile_bone, "Bone of the weight profile with --gold (default lower_lip)")
+      ->check(CLI::IsMember(facial_bone_names()))->group("Sheet");
+  c->add_option("-j,--threads", args->threads, "Worker threads (default: all cores); the image does not depend on it")
+      ->check(CLI::Range(0, 4096))->group("Performance");
+  return {c, [args]() { return run_preview(*args); }};
+}
+
+}  // namespace maskle::cli

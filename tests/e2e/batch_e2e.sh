@@ -1,0 +1,231 @@
+#!/usr/bin/env bash
+# End-to-end tests of `maskle batch` on the bundled examples with one deliberately broken entry:
+# statuses, summary contents, exit codes, the --max-mean gate, byte-identical outputs for -j1, -j2
+# and two shards merged with --merge-summaries, --skip-existing, CSV manifests.
+# Usage: batch_e2e.sh MASKLE_BINARY PROJECT_ROOT
+set -uo pipefail
+bin=$1
+root=$2
+here=$(cd "$(dirname "$0")" && pwd)
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fails=0
+pass() { echo "ok   $1"; }
+fail() { echo "FAIL $1"; fails=$((fails + 1)); }
+ex=$root/examples
+
+# run CODE NAME -- command...: the exit code; stdout in $tmp/out, stderr in $tmp/err.
+run() {
+  local code=$1 name=$2
+  shift 3
+  "$@" >"$tmp/out" 2>"$tmp/err"
+  local rc=$?
+  if [ "$rc" = "$code" ]; then pass "$name"; else fail "$name: exit $rc, expected $code: $(head -c 600 "$tmp/err")"; fi
+}
+# check NAME FILE 'js using s (the parsed JSON)': a JavaScript assertion over a JSON file; the
+# script throws (or prints) what is wrong.
+check() {
+  local name=$1 file=$2 body=$3
+  if node -e "
+const s = JSON.parse(require('fs').readFileSync(process.argv[1], 'utf8'));
+const assert = (c, m) => { if (!c) throw new Error(m); };
+const by = (n) => s.characters.find((c) => c.name === n);
+$body" "$file" >"$tmp/js" 2>&1; then pass "$name"; else fail "$name: $(grep -m1 -i error "$tmp/js" || head -3 "$tmp/js")"; fi
+}
+
+# One private copy of the neutral face's inputs, so that --skip-existing can see one input change.
+mkdir -p "$tmp/inputs"
+cp "$ex/mh_neutral/face.glb" "$ex/mh_neutral/markers.json" "$tmp/inputs/"
+
+# The manifest: absolute inputs, outputs relative to the manifest (in out/, which does not exist yet).
+# Entry 2 is broken (its face does not exist); entry 3 writes .gltf + .bin and has no gold.
+manifest() {  # manifest DIR: writes DIR/manifest.json
+  mkdir -p "$1"
+  cat >"$1/manifest.json" <<EOF
+{"characters": [
+  {"name": "neutral", "face": "$ex/mh_neutral/face.glb", "markers": "$ex/mh_neutral/markers.json",
+   "output": "out/neutral.glb", "gold": "$ex/mh_neutral/gold.glb"},
+  {"name": "caricature", "face": "$ex/mh_caricature/face.glb", "markers": "$ex/mh_caricature/markers.json",
+   "maskle": "$root/maskles/default.glb", "output": "out/caricature.glb", "gold": "$ex/mh_caricature/gold.glb"},
+  {"name": "broken", "face": "$tmp/no/such/face.glb", "markers": "$ex/mh_neutral/markers.json",
+   "output": "out/broken.glb", "gold": "$ex/mh_neutral/gold.glb"},
+  {"name": "copy", "face": "$tmp/inputs/face.glb", "markers": "$tmp/inputs/markers.json", "output": "out/copy.gltf"}
+]}
+EOF
+}
+outputs="neutral.glb caricature.glb copy.gltf copy.bin"
+same_outputs() {  # same_outputs NAME DIR_A DIR_B
+  local f bad=""
+  for f in $outputs; do cmp -s "$2/out/$f" "$3/out/$f" || bad="$bad $f"; done
+  [ -z "$bad" ] && pass "$1" || fail "$1: differ:$bad"
+}
+
+# --- -j1: statuses, reasons, scores, exit code 6, no output for the broken entry
+manifest "$tmp/j1"
+run 6 "-j1: a failed character exits 6" -- "$bin" batch "$tmp/j1/manifest.json" -j 1 --summary "$tmp/j1/summary.json"
+cp "$tmp/out" "$tmp/j1/table"
+cp "$tmp/err" "$tmp/j1/stderr"
+check "-j1: summary statuses, reasons and scores" "$tmp/j1/summary.json" "
+assert(s.characters.length === 4, 'characters ' + s.characters.length);
+assert(s.characters.map((c) => c.index).join() === '0,1,2,3', 'manifest order');
+assert(s.manifest_entries === 4 && s.shard === '1/1' && s.jobs === 1 && s.method === 'maskle', 'header');
+assert(s.max_mean === null, 'no gate');
+assert(s.exit_code === 6, 'exit_code ' + s.exit_code);
+const t = s.totals;
+assert(t.characters === 4 && t.ok === 3 && t.failed === 1 && t.skipped === 0 && t.missing === 0, 'totals ' + JSON.stringify(t));
+for (const n of ['neutral', 'caricature', 'copy']) {
+  const c = by(n);
+  assert(c.status === 'ok' && c.reason === '' && c.exit_code === 0, n + ' ' + JSON.stringify(c));
+  assert(c.vertices === 4491, n + ' vertices ' + c.vertices);
+  const st = c.stages.map((x) => x.name);
+  for (const x of ['load', 'registration', 'transfer', 'skin', 'write'])
+    assert(st.includes(x), n + ' lacks stage ' + x);
+  assert(c.total_seconds > 0, n + ' total_seconds');
+}
+for (const n of ['neutral', 'caricature']) {
+  const sc = by(n).score;
+  assert(sc && sc.case_mean >= 0 && sc.case_mean < 5 && sc.scored_vertices > 1000, n + ' score ' + JSON.stringify(sc));
+  assert(by(n).stages.some((x) => x.name === 'compare'), n + ' compare stage');
+}
+assert(by('caricature').score.case_mean < 2.0, 'caricature under 2% like compare');
+assert(by('copy').score === null && by('copy').gold === null, 'copy has no gold and no score');
+assert(by('caricature').maskle.endsWith('maskles/default.glb'), 'explicit maskle');
+assert(by('neutral').maskle.endsWith('default.glb'), 'the default Maskle is recorded');
+const b = by('broken');
+assert(b.status === 'failed' && b.exit_code === 2, 'broken ' + JSON.stringify(b));
+assert(b.reason.includes('no/such/face.glb') && !b.reason.includes('\n'), 'broken reason: ' + b.reason);
+assert(b.score === null, 'broken is not scored');
+assert(by('neutral').output === '$tmp/j1/out/neutral.glb', 'outputs relative to the manifest: ' + by('neutral').output);"
+[ -f "$tmp/j1/out/neutral.glb" ] && [ -f "$tmp/j1/out/copy.gltf" ] && [ -f "$tmp/j1/out/copy.bin" ] &&
+  pass "-j1: outputs written, out/ created, .gltf has its .bin" || fail "-j1: outputs missing: $(ls "$tmp/j1/out" 2>&1)"
+[ ! -e "$tmp/j1/out/broken.glb" ] && pass "-j1: no output for the broken entry" || fail "-j1: broken.glb exists"
+ls -a "$tmp/j1/out" | grep -q '\.tmp-' && fail "-j1: temporary files left" || pass "-j1: no temporary files left"
+grep -q "broken *failed" "$tmp/j1/table" && grep -q "caricature *ok" "$tmp/j1/table" && grep -q "3 ok, 1 failed, 0 skipped" "$tmp/j1/table" &&
+  pass "-j1: the table on stdout" || fail "-j1: table: $(cat "$tmp/j1/table")"
+[ "$(grep -c '^maskle batch: \[[0-9]/4\]' "$tmp/j1/stderr")" = 4 ] && ! grep -q $'\033' "$tmp/j1/stderr" &&
+  pass "-j1: plain progress lines when stderr is not a terminal" || fail "-j1: progress: $(cat "$tmp/j1/stderr")"
+grep -q "maskle batch: \[[0-9]/4\] broken: failed: .*no/such/face.glb" "$tmp/j1/stderr" &&
+  pass "-j1: the failure's one-line reason on stderr" || fail "-j1: failure line: $(cat "$tmp/j1/stderr")"
+if [ -d "$here/node_modules/gltf-validator" ]; then
+  node "$here/validate.js" "$tmp/j1/out/neutral.glb" "$tmp/j1/out/copy.gltf" >"$tmp/val" 2>&1 &&
+    pass "-j1: validator: 0 errors 0 warnings" || fail "-j1: validator: $(cat "$tmp/val")"
+fi
+
+# --- -j2: the same bytes and the same summary (but timings, jobs and paths)
+manifest "$tmp/j2"
+run 6 "-j2: exits 6 too" -- "$bin" batch "$tmp/j2/manifest.json" -j 2 --summary "$tmp/j2/summary.json" -q
+[ ! -s "$tmp/err" ] && pass "-q: nothing on stderr" || fail "-q: $(cat "$tmp/err")"
+same_outputs "-j1 and -j2: byte-identical outputs" "$tmp/j1" "$tmp/j2"
+# The deterministic part of a summary: everything but timings, jobs, shard and the run's directory.
+strip='const strip = (s, dir) => JSON.stringify(s.characters.map((c) => ({...c, output: c.output.replace(dir, ""),
+  total_seconds: 0, stages: c.stages.map((x) => x.name)})));'
+check "-j1 and -j2: same statuses, reasons, stats and scores" "$tmp/j2/summary.json" "$strip
+const one = JSON.parse(require('fs').readFileSync('$tmp/j1/summary.json', 'utf8'));
+assert(s.jobs === 2, 'jobs ' + s.jobs);
+assert(strip(s, '$tmp/j2') === strip(one, '$tmp/j1'), 'summaries differ');"
+
+# --- shards 1/2 + 2/2, merged
+manifest "$tmp/sh"
+run 6 "--shard 1/2 (entries 0, 2: the broken one) exits 6" -- "$bin" batch "$tmp/sh/manifest.json" --shard 1/2 -j 2 --summary "$tmp/sh/s1.json"
+run 0 "--shard 2/2 (entries 1, 3) exits 0" -- "$bin" batch "$tmp/sh/manifest.json" --shard 2/2 -j 1 --summary "$tmp/sh/s2.json"
+check "shard summaries are disjoint and cover the manifest" "$tmp/sh/s1.json" "
+const two = JSON.parse(require('fs').readFileSync('$tmp/sh/s2.json', 'utf8'));
+assert(s.shard === '1/2' && two.shard === '2/2', 'shard names');
+assert(s.characters.map((c) => c.index).join() === '0,2', 'shard 1: ' + s.characters.map((c) => c.index));
+assert(two.characters.map((c) => c.index).join() === '1,3', 'shard 2: ' + two.characters.map((c) => c.index));"
+run 6 "--merge-summaries: exits 6 (the broken entry)" -- "$bin" batch --merge-summaries "$tmp/sh/s2.json" "$tmp/sh/s1.json" --summary "$tmp/sh/merged.json"
+check "merged summary equals the -j1 summary" "$tmp/sh/merged.json" "$strip
+const one = JSON.parse(require('fs').readFileSync('$tmp/j1/summary.json', 'utf8'));
+assert(s.shard === 'merged' && s.missing.length === 0 && s.exit_code === 6, 'header ' + s.shard + ' ' + s.missing);
+assert(s.totals.ok === 3 && s.totals.failed === 1, 'totals ' + JSON.stringify(s.totals));
+assert(strip(s, '$tmp/sh') === strip(one, '$tmp/j1'), 'merged differs from -j1');"
+same_outputs "shards 1/2 + 2/2: byte-identical outputs to -j1" "$tmp/j1" "$tmp/sh"
+run 6 "merge of one shard: the other's entries are missing, exit 6" -- "$bin" batch --merge-summaries "$tmp/sh/s2.json" --summary "$tmp/sh/partial.json"
+check "merge of one shard lists the missing entries" "$tmp/sh/partial.json" "
+assert(s.missing.join() === '0,2' && s.totals.missing === 2, 'missing ' + s.missing);"
+run 2 "merge: a summary given twice is an input error" -- "$bin" batch --merge-summaries "$tmp/sh/s1.json" "$tmp/sh/s2.json" "$tmp/sh/s1.json" --summary "$tmp/sh/dup.json"
+grep -q "s1.json" "$tmp/err" && [ "$(grep -c . "$tmp/err")" = 1 ] && pass "merge: one line naming the file" || fail "merge error: $(cat "$tmp/err")"
+run 2 "merge: not a summary" -- "$bin" batch --merge-summaries "$tmp/j1/manifest.json" --summary "$tmp/sh/x.json"
+
+# --- the gate: a manifest without the broken entry, scored from the existing outputs
+node -e '
+const fs = require("fs");
+const m = JSON.parse(fs.readFileSync(process.argv[1], "utf8"));
+m.characters = m.characters.filter((c) => c.name !== "broken");
+fs.writeFileSync(process.argv[2], JSON.stringify(m));' "$tmp/j1/manifest.json" "$tmp/j1/good.json"
+run 5 "--max-mean 0.01: the gate exits 5" -- "$bin" batch "$tmp/j1/good.json" --skip-existing --max-mean 0.01 --summary "$tmp/j1/gate.json"
+check "gate: every scored character exceeds, the summary says so" "$tmp/j1/gate.json" "
+assert(s.max_mean === 0.01 && s.exit_code === 5, 'header ' + s.max_mean + ' ' + s.exit_code);
+assert(s.totals.gate_exceeded === 2 && s.totals.skipped === 3, 'totals ' + JSON.stringify(s.totals));
+for (const n of ['neutral', 'caricature'])
+  assert(by(n).gate_exceeded && by(n).reason.includes('exceeds --max-mean'), n + ': ' + by(n).reason);
+assert(!by('copy').gate_exceeded, 'copy has no gold');"
+run 0 "--max-mean 50: under the gate, exit 0" -- "$bin" batch "$tmp/j1/good.json" --skip-existing --max-mean 50
+run 6 "a failure outranks the gate: exit 6" -- "$bin" batch "$tmp/j1/manifest.json" --skip-existing --max-mean 0.01
+
+# --- --skip-existing: only what changed runs again; skipped outputs are untouched
+for f in $outputs; do cp -p "$tmp/j1/out/$f" "$tmp/before_$f"; done
+sleep 1
+touch "$tmp/inputs/markers.json"  # the copy's input changed
+run 6 "--skip-existing: exits 6 (broken still fails)" -- "$bin" batch "$tmp/j1/manifest.json" --skip-existing -j 2 --summary "$tmp/j1/skip.json"
+check "--skip-existing: up-to-date skipped, changed re-run, broken failed" "$tmp/j1/skip.json" "
+assert(by('neutral').status === 'skipped' && by('caricature').status === 'skipped', 'skipped');
+assert(by('neutral').score && by('neutral').score.case_mean >= 0, 'a skipped character is still scored');
+assert(by('copy').status === 'ok', 'copy re-ran: ' + by('copy').status);
+assert(by('broken').status === 'failed', 'broken');"
+[ "$tmp/j1/out/neutral.glb" -ot "$tmp/inputs/markers.json" ] && [ ! "$tmp/j1/out/copy.gltf" -ot "$tmp/inputs/markers.json" ] &&
+  cmp -s "$tmp/j1/out/copy.bin" "$tmp/before_copy.bin" &&
+  pass "--skip-existing: skipped outputs untouched, the re-run one rewritten with the same bytes" ||
+  fail "--skip-existing: output times or bytes"
+rm "$tmp/j1/out/copy.bin"
+run 6 "--skip-existing: a .gltf whose .bin is gone runs again" -- "$bin" batch "$tmp/j1/manifest.json" --skip-existing --summary "$tmp/j1/skip2.json"
+check "--skip-existing: .gltf without .bin re-ran" "$tmp/j1/skip2.json" "assert(by('copy').status === 'ok', by('copy').status);"
+
+# --- CSV: the same manifest as CSV (columns in another order, empty optional cells)
+{
+  echo "name,output,face,markers,gold,maskle"
+  echo "neutral,out/neutral.glb,$ex/mh_neutral/face.glb,$ex/mh_neutral/markers.json,$ex/mh_neutral/gold.glb,"
+  echo "\"copy\",out/copy.gltf,$tmp/inputs/face.glb,$tmp/inputs/markers.json,,"
+} >"$tmp/j1/manifest.csv"
+run 0 "CSV manifest" -- "$bin" batch "$tmp/j1/manifest.csv" --skip-existing --summary "$tmp/j1/csv.json"
+check "CSV manifest: entries, paths relative to it, skipped" "$tmp/j1/csv.json" "
+assert(s.characters.length === 2 && by('copy').status === 'skipped' && by('neutral').status === 'skipped', JSON.stringify(s.totals));
+assert(by('copy').output === '$tmp/j1/out/copy.gltf', by('copy').output);"
+
+# --- SIGINT: running characters finish, the rest are recorded as not run, the summary is written
+manifest "$tmp/int"
+"$bin" batch "$tmp/int/manifest.json" -j 1 --summary "$tmp/int/summary.json" >"$tmp/int/table" 2>"$tmp/int/err" &
+pid=$!
+for _ in $(seq 600); do grep -q '\[1/4\]' "$tmp/int/err" && break; sleep 0.1; done  # neutral done, caricature running
+kill -INT "$pid"
+wait "$pid"
+rc=$?
+[ "$rc" = 6 ] && pass "SIGINT: exit 6" || fail "SIGINT: exit $rc: $(cat "$tmp/int/err")"
+check "SIGINT: the running character finished, the others not run" "$tmp/int/summary.json" "
+assert(by('neutral').status === 'ok' && by('caricature').status === 'ok', 'finished: ' + by('caricature').status);
+assert(by('copy').status === 'failed' && by('copy').reason === 'not run: the batch was interrupted', 'copy: ' + by('copy').reason);"
+[ ! -e "$tmp/int/out/copy.gltf" ] && ! ls -a "$tmp/int/out" | grep -q '\.tmp-' && cmp -s "$tmp/int/out/caricature.glb" "$tmp/j1/out/caricature.glb" &&
+  pass "SIGINT: no half files, the finished output complete" || fail "SIGINT: outputs: $(ls -a "$tmp/int/out")"
+
+# --- usage and manifest errors: documented codes, one line naming the file and the field
+one_line() { [ "$(grep -c . "$tmp/err")" = 1 ] && grep -q -- "$2" "$tmp/err" && pass "$1: one line with '$2'" || fail "$1: $(cat "$tmp/err")"; }
+run 1 "usage: --shard 3/2" -- "$bin" batch "$tmp/j1/manifest.json" --shard 3/2
+one_line "usage: --shard 3/2" "--shard"
+run 1 "usage: --shard x" -- "$bin" batch "$tmp/j1/manifest.json" --shard x
+run 1 "usage: no manifest" -- "$bin" batch
+run 1 "usage: unknown option" -- "$bin" batch "$tmp/j1/manifest.json" --bogus
+run 1 "usage: --merge-summaries without --summary" -- "$bin" batch --merge-summaries "$tmp/sh/s1.json"
+run 1 "usage: --merge-summaries with --shard" -- "$bin" batch --merge-summaries "$tmp/sh/s1.json" --summary "$tmp/x.json" --shard 1/2
+run 1 "usage: the summary would overwrite an input" -- "$bin" batch "$tmp/j1/manifest.json" --summary "$tmp/inputs/markers.json"
+run 2 "a missing manifest" -- "$bin" batch "$tmp/nope.json"
+one_line "a missing manifest" "nope.json"
+printf '{"characters": [{"name": "a", "face": "f.glb", "markers": "m.json"}]}' >"$tmp/nooutput.json"
+run 2 "a manifest entry without output" -- "$bin" batch "$tmp/nooutput.json"
+one_line "a manifest entry without output" "characters\[0\].output"
+printf 'name,face,markers,output\na,f.glb,m.json,o.glb\nb,f.glb,m.json,o.glb\n' >"$tmp/dup.csv"
+run 2 "a CSV manifest with a duplicate output" -- "$bin" batch "$tmp/dup.csv"
+one_line "a CSV manifest with a duplicate output" "line 3: output"
+run 4 "an unwritable summary" -- "$bin" batch "$tmp/j1/good.json" --skip-existing --summary "$tmp/no/such/dir/s.json"
+
+echo "batch e2e: $fails failure(s)"
+[ "$fails" = 0 ]
