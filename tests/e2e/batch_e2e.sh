@@ -4,14 +4,7 @@
 # and two shards merged with --merge-summaries, --skip-existing, CSV manifests.
 # Usage: batch_e2e.sh MASKLE_BINARY PROJECT_ROOT
 set -uo pipefail
-bin=$1
-root=$2
-here=$(cd "$(dirname "$0")" && pwd)
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fails=0
-pass() { echo "ok   $1"; }
-fail() { echo "FAIL $1"; fails=$((fails + 1)); }
+source "$(dirname "$0")/lib.sh"
 ex=$root/examples
 
 # run CODE NAME -- command...: the exit code; stdout in $tmp/out, stderr in $tmp/err.

@@ -5,15 +5,7 @@
 # the file and the field, the documented exit code, no output) and faults (disk full, inputs
 # never modified, byte-identical outputs). Usage: robust_e2e.sh MASKLE_BINARY PROJECT_ROOT
 set -uo pipefail
-bin=$1
-root=$2
-here=$(cd "$(dirname "$0")" && pwd)
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fails=0
-pass() { echo "ok   $1"; }
-fail() { echo "FAIL $1"; fails=$((fails + 1)); }
-validate() { node "$here/validate.js" "$@"; }
+source "$(dirname "$0")/lib.sh"
 ex=$root/examples/mh_neutral
 fit() { "$bin" fit -q "$@"; }
 

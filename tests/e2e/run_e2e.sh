@@ -2,15 +2,7 @@
 # End-to-end tests of the maskle CLI on the bundled examples: exit codes, messages, outputs checked
 # by the Khronos glTF-Validator, determinism. Usage: run_e2e.sh MASKLE_BINARY PROJECT_ROOT
 set -uo pipefail
-bin=$1
-root=$2
-here=$(cd "$(dirname "$0")" && pwd)
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fails=0
-pass() { echo "ok   $1"; }
-fail() { echo "FAIL $1"; fails=$((fails + 1)); }
-validate() { node "$here/validate.js" "$@"; }
+source "$(dirname "$0")/lib.sh"
 ex=$root/examples/mh_neutral
 car=$root/examples/mh_caricature
 
