@@ -261,8 +261,11 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
     st.count("inpainted", ts.inpainted);
     st.count("unweighted", ts.unweighted);
     st.count("region_vertices", double(part.mesh.positions.size()));
-    if (ts.ray_hits + ts.fallback_hits == 0)
-      throw Error(ExitCode::fit, face.path, "transfer", "no face vertex received weights from the Maskle (check the markers)");
+    if (ts.ray_hits + ts.fallback_hits == 0) {
+      std::string why = "no face vertex received weights from the Maskle (check the markers";
+      for (const std::string& w : result.warnings) why += "; " + w;  // e.g. shrinking never touched the face
+      throw Error(ExitCode::fit, face.path, "transfer", why + ")");
+    }
   }
 
   {

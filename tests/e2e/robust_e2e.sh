@@ -166,6 +166,31 @@ const png = Buffer.from('iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAIAAACQd1PeAAAADElEQVR
   const mk = {}; names.forEach((n, i) => mk[n] = 40 + i);
   w('collinear.json', JSON.stringify({markers: mk}));
 }
+// A face with a hole where the Maskle goes: only the neck's triangles are kept (every vertex
+// 1.5 face sizes below the lower lip), so the paper's shrinking never touches anything.
+{
+  const f = {doc: clone(face.doc), bin: Buffer.from(face.bin)};
+  const prim = f.doc.meshes[0].primitives[0], pa = f.doc.accessors[prim.attributes.POSITION];
+  const pv = f.doc.bufferViews[pa.bufferView], po = (pv.byteOffset || 0) + (pa.byteOffset || 0), ps = pv.byteStride || 12;
+  const y = (v) => f.bin.readFloatLE(po + v * ps + 4);
+  const mk = JSON.parse(fs.readFileSync(path.join(path.dirname(src), 'markers.json'))).markers;
+  const mouth = y(mk.lower_lip_bottom), eyes = y(mk.eye_left_inner);
+  const limit = mouth - 1.5 * Math.abs(eyes - mouth);
+  const ia = f.doc.accessors[prim.indices], iv = f.doc.bufferViews[ia.bufferView];
+  const io = (iv.byteOffset || 0) + (ia.byteOffset || 0), is = ia.componentType === 5125 ? 4 : 2;
+  const read = (k) => is === 4 ? f.bin.readUInt32LE(io + k * 4) : f.bin.readUInt16LE(io + k * 2);
+  const kept = [];
+  for (let t = 0; t < ia.count / 3; ++t) {
+    const c = [read(3 * t), read(3 * t + 1), read(3 * t + 2)];
+    if (c.every((v) => y(v) < limit)) kept.push(...c);
+  }
+  const ib = Buffer.alloc(kept.length * 4);
+  kept.forEach((v, i) => ib.writeUInt32LE(v, i * 4));
+  const view = append(f, ib);
+  f.doc.accessors.push({bufferView: view, componentType: 5125, count: kept.length, type: 'SCALAR'});
+  prim.indices = f.doc.accessors.length - 1;
+  w('hole.glb', glb(f.doc, f.bin));
+}
 // Maskles: a landmark missing; a joint index out of range in JOINTS_0.
 {
   const mk = readGlb(maskleSrc);
@@ -309,6 +334,9 @@ else
   fail "disk full: exit $rc, $(cat "$tmp/err"), output now $(head -c 20 "$tmp/full.glb")"
 fi
 ls -a "$tmp" | grep -q '\.tmp-' && fail "a temporary file was left behind" || pass "no temporary files left"
+# A Maskle that never touches the face (a hole where it goes) ends at the iteration bound, says so
+# and exits 3 (nothing could be weighted) with no output: no hang, no fly-through weights.
+expect 3 "a Maskle that never touches the face: iteration bound, exit 3" "shrink: stopped at the iteration bound (2000)" -- fit -i "$tmp/hole.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --method paper --maskle "$root/maskles/paper.glb"
 expect 0 "shrinking stops at the iteration bound with a warning" "stopped at the iteration bound" -- fit -i "$ex/face.glb" -m "$tmp/markers.json" -o "$tmp/bound.glb" --method paper --max-iterations 3
 fit -i "$tmp/skinned.glb" -m "$tmp/markers.json" -o "$tmp/again.glb" 2>/dev/null
 cmp -s "$tmp/skinned_out.glb" "$tmp/again.glb" && pass "byte-identical outputs on a second run" || fail "a second run differs"
