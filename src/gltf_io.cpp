@@ -997,6 +997,19 @@ int move_mesh_to_root(Model& m, int node, int scene) {
   return holder;
 }
 
+// When another node instances the mesh of `node` too, `node` gets its own copy of the mesh (so
+// the other instance keeps the mesh as it was). Returns the mesh index `node` now uses.
+int unshare_mesh(Model& m, int node, int mesh_index) {
+  for (size_t i = 0; i < m.nodes.size(); ++i)
+    if (int(i) != node && m.nodes[i].mesh == mesh_index) {
+      m.meshes.push_back(m.meshes[size_t(mesh_index)]);
+      mesh_index = int(m.meshes.size() - 1);
+      m.nodes[size_t(node)].mesh = mesh_index;
+      break;
+    }
+  return mesh_index;
+}
+
 // Returns the node of every rig joint.
 std::vector<int> add_rig(Model& m, int scene_hint, const FaceScene& face, const FaceRig& rig, const std::string& path) {
   check_rig(face, rig, m, path);
@@ -1010,16 +1023,8 @@ std::vector<int> add_rig(Model& m, int scene_hint, const FaceScene& face, const 
   }
   const int scene = scene_hint >= 0 ? scene_hint : 0;
   int node = face.node;
-  int mesh_index = face.mesh_index;
-
   // Other nodes instancing the face mesh keep an unskinned copy (3.7.4).
-  for (size_t i = 0; i < m.nodes.size(); ++i)
-    if (int(i) != node && m.nodes[i].mesh == mesh_index) {
-      m.meshes.push_back(m.meshes[size_t(mesh_index)]);
-      mesh_index = int(m.meshes.size() - 1);
-      m.nodes[size_t(node)].mesh = mesh_index;
-      break;
-    }
+  const int mesh_index = unshare_mesh(m, node, face.mesh_index);
 
   // A face node below another node or with its own transform: its world matrix is baked into
   // the geometry and the mesh moves to a transform-free root node. The rendered result is the
@@ -1147,14 +1152,7 @@ std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, 
   const size_t J = sk.joints.size();
 
   // Another node instancing the face mesh keeps the body-only weights (a copy of the mesh).
-  int mesh_index = face.mesh_index;
-  for (size_t i = 0; i < m.nodes.size(); ++i)
-    if (int(i) != node && m.nodes[i].mesh == mesh_index) {
-      m.meshes.push_back(m.meshes[size_t(mesh_index)]);
-      mesh_index = int(m.meshes.size() - 1);
-      m.nodes[size_t(node)].mesh = mesh_index;
-      break;
-    }
+  const int mesh_index = unshare_mesh(m, node, face.mesh_index);
 
   tinygltf::Mesh& mesh = m.meshes[size_t(mesh_index)];
   for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
