@@ -160,9 +160,8 @@ void score(BatchItem& item, double max_mean) {
   auto t = std::chrono::steady_clock::now();
   SkinnedMesh gold = load_skinned(item.entry.gold);
   // Like `maskle compare`: the untruncated gold weights beside the gold rig, when present.
-  const std::string f32 = (fs::path(item.entry.gold).parent_path() / "gold_weights.f32").string();
-  std::error_code ec;
-  if (fs::is_regular_file(f32, ec)) use_gold_weights_f32(gold, f32);
+  const std::string f32 = gold_weights_for(item.entry.gold);
+  if (!f32.empty()) use_gold_weights_f32(gold, f32);
   SkinnedMesh result = load_skinned(item.entry.output, uint32_t(gold.mesh.positions.size()));
   CompareResult r = compare_skins(gold, result, item.entry.gold, item.entry.output);
   item.stages.emplace_back("compare", seconds_since(t));

@@ -5,6 +5,8 @@
 // facial weight above the threshold.
 #include "maskle/compare.h"
 
+#include <filesystem>
+
 #include <algorithm>
 #include <cmath>
 
@@ -108,6 +110,13 @@ CompareResult compare_skins(const SkinnedMesh& gold, const SkinnedMesh& result, 
 #include "maskle/file_util.h"
 
 namespace maskle {
+
+std::string gold_weights_for(const std::string& gold_file, const std::string& explicit_path) {
+  if (!explicit_path.empty()) return explicit_path;
+  std::error_code ec;
+  const std::filesystem::path f32 = std::filesystem::path(gold_file).parent_path() / "gold_weights.f32";
+  return std::filesystem::is_regular_file(f32, ec) ? f32.string() : std::string();
+}
 
 void use_gold_weights_f32(SkinnedMesh& gold, const std::string& path) {
   const std::string data = read_file(path);

@@ -51,5 +51,8 @@ namespace maskle {
 // #V rows x 8 columns rest + facial_bone_names()). Replaces gold's joints and weights with them.
 // Throws Error(input, path, ...) when the size is not #V x 8.
 void use_gold_weights_f32(SkinnedMesh& gold, const std::string& path);
+// The untruncated gold weights to use for `gold_file`: `explicit_path` when given, else
+// gold_weights.f32 in the gold file's directory when it exists, else "".
+std::string gold_weights_for(const std::string& gold_file, const std::string& explicit_path = "");
 
 }  // namespace maskle

@@ -1,7 +1,6 @@
 // maskle compare: a result's weights against a gold-standard rig (the paper's Table 1 measure).
 #include <cstdio>
 
-#include <unistd.h>
 
 #include "cli.h"
 #include "maskle/compare.h"
@@ -37,11 +36,7 @@ nlohmann::ordered_json to_json(const CompareResult& r) {
 int run_compare(const CompareArgs& a) {
   SkinnedMesh gold = load_skinned(a.gold);
   // The benchmark keeps the untruncated gold weights beside gold.glb: score against those.
-  std::string f32 = a.gold_weights;
-  if (f32.empty()) {
-    std::string dir = a.gold.find('/') == std::string::npos ? "." : a.gold.substr(0, a.gold.find_last_of('/'));
-    if (access((dir + "/gold_weights.f32").c_str(), R_OK) == 0) f32 = dir + "/gold_weights.f32";
-  }
+  const std::string f32 = gold_weights_for(a.gold, a.gold_weights);
   if (!f32.empty()) use_gold_weights_f32(gold, f32);
   SkinnedMesh result = load_skinned(a.result, uint32_t(gold.mesh.positions.size()));
   CompareResult r = compare_skins(gold, result, a.gold, a.result);

@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cstdio>
 
-#include <unistd.h>
 
 #include "cli.h"
 #include "maskle/compare.h"
@@ -41,10 +40,7 @@ int run_preview(const PreviewArgs& a) {
   if (!a.gold.empty()) {
     gold = load_skinned(a.gold);
     // As compare does: the benchmark keeps the untruncated gold weights beside gold.glb.
-    if (f32.empty()) {
-      const std::string dir = a.gold.find('/') == std::string::npos ? "." : a.gold.substr(0, a.gold.find_last_of('/'));
-      if (access((dir + "/gold_weights.f32").c_str(), R_OK) == 0) f32 = dir + "/gold_weights.f32";
-    }
+    f32 = gold_weights_for(a.gold, a.gold_weights);
     if (!f32.empty()) use_gold_weights_f32(gold, f32);
   } else if (!a.gold_weights.empty()) {
     throw Error(ExitCode::usage, a.gold_weights, "--gold-weights", "needs --gold");
