@@ -116,7 +116,7 @@ const Prepared& prepared(uint32_t k) {
   p->paper_placement = place_maskle(mk, p->points, p->tree.get(), p->paper.placement);
   p->placed = placed_positions(mk, p->placement);
   p->fitted = p->placed;
-  register_maskle(p->fitted, mk, p->points, p->mesh, *p->tree, p->frame.size, p->options.registration);
+  register_maskle(p->fitted, mk, p->points, p->mesh, p->tree.get(), p->frame.size, p->options.registration);
   MarkerPoints fl;
   for (int i = 0; i < marker_count; ++i) fl[i] = p->fitted[mk.landmarks[i]];
   p->fitted_size = face_frame(fl).size;
@@ -220,7 +220,7 @@ void BM_Registration(benchmark::State& state, uint32_t k) {
   RegisterStats s;
   for (auto _ : state) {
     std::vector<glm::vec3> x = p.placed;
-    s = register_maskle(x, default_maskle(), p.points, p.mesh, *p.tree, p.frame.size, p.options.registration);
+    s = register_maskle(x, default_maskle(), p.points, p.mesh, p.tree.get(), p.frame.size, p.options.registration);
     benchmark::DoNotOptimize(x.data());
   }
   state.counters["iterations"] = s.iterations;

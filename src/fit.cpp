@@ -14,6 +14,7 @@
 #include "maskle/bones.h"
 #include "maskle/error.h"
 #include "maskle/raycast.h"
+#include "maskle/register.h"
 #include "maskle/skin_weights.h"
 #include "maskle/spatial.h"
 
@@ -166,11 +167,14 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
   check_marker_geometry(points, forward, face.path);
   const FaceFrame frame = face_frame(points);
 
-  // The face's tree is built once for the run, region first: the triangles near where the mask
-  // goes (placed on the face, and for a placement in front the way back to it), the rest only if
-  // a query reaches out there (spatial.h).
+  // The face's tree (collision of the paper's shrinking, stepping back a placement in front, the
+  // closest-point rounds of registration) is built once for the run, region first: the triangles
+  // near where the mask goes (placed on the face, and for a placement in front the way back to
+  // it), the rest only if a query reaches out there (spatial.h). The default method's
+  // registration matches face vertices (its own kD-tree) and needs no triangle tree.
   std::unique_ptr<TriangleTree> face_tree;
-  {
+  if (options.method == Method::paper || options.placement.front_offset > 0.0f ||
+      uses_face_tree(options.registration)) {
     StageTimer st(result.stages, progress, "face_tree");
     face_tree = std::make_unique<TriangleTree>(mesh.positions, mesh.triangles,
                                                mask_reach(maskle, points, frame, options), reach * frame.size);
@@ -205,12 +209,12 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
                                 " mask vertices not touching the face");
   } else {
     StageTimer st(result.stages, progress, "registration");
-    RegisterStats s = register_maskle(fitted, maskle, points, mesh, *face_tree, frame.size, options.registration);
+    RegisterStats s = register_maskle(fitted, maskle, points, mesh, face_tree.get(), frame.size, options.registration);
     st.count("iterations", s.iterations);
     st.count("matched", s.matched);
-    st.count("mean_distance_before", s.mean_distance_before);
-    st.count("mean_distance_after", s.mean_distance_after);
-    st.count("face_tree_outside", face_tree->outside_built() ? 1.0 : 0.0);
+    st.count("match_distance_before", s.match_distance_before);
+    st.count("match_distance_after", s.match_distance_after);
+    if (face_tree) st.count("face_tree_outside", face_tree->outside_built() ? 1.0 : 0.0);
   }
   face_tree.reset();  // not needed any more
   result.fitted_mask = fitted;

@@ -21,6 +21,7 @@
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <glm/geometric.hpp>
+#include <tbb/parallel_for.h>
 
 #include "maskle/error.h"
 #include "maskle/spatial.h"
@@ -74,12 +75,19 @@ static Samples surface_samples(const TriMesh& face, const glm::vec3& centre, flo
   return s;
 }
 
+bool uses_face_tree(const RegisterOptions& options) {
+  const bool feature = options.normal_weight > 0.0f && options.feature_rounds > 0;
+  return !feature || options.iterations > options.feature_rounds;
+}
+
 RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, const MarkerPoints& face_markers,
-                              const TriMesh& face, const TriangleTree& face_tree, float size,
+                              const TriMesh& face, const TriangleTree* face_tree, float size,
                               const RegisterOptions& options) {
   RegisterStats stats;
   const int n = int(x.size());
   if (n == 0) return stats;
+  if (uses_face_tree(options) && face_tree == nullptr)
+    throw Error(ExitCode::fit, "", "registration", "closest-point rounds need the face's triangle tree");
   const Adjacency adj = polygon_adjacency(uint32_t(n), maskle.faces);
   const SpMat L = graph_laplacian(adj);
   const SpMat LtL = SpMat(L.transpose()) * L;
@@ -92,15 +100,7 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
     return len > 0 ? nrm / len : glm::vec3(0.0f);
   };
 
-  auto mean_distance = [&](const std::vector<glm::vec3>& pos) {
-    double s = 0.0;
-    for (const glm::vec3& p : pos) s += face_tree.closest(p).distance;
-    return float(s / pos.size() / size);
-  };
-  stats.mean_distance_before = face_tree.empty() ? 0.0f : mean_distance(x);
-
   std::unique_ptr<PointTree> points;
-  std::vector<uint32_t> near;
   const float feature2 = (options.normal_weight * size) * (options.normal_weight * size);
   Samples samples;
   if (options.normal_weight > 0.0f && options.feature_rounds > 0) {
@@ -110,18 +110,23 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
     float radius = 0.0f;
     for (const glm::vec3& p : x) radius = std::max(radius, glm::length(p - centre));
     samples = surface_samples(face, centre, 1.25f * radius + max_dist);
-    points = std::make_unique<PointTree>(samples.positions);
+    if (!samples.positions.empty()) points = std::make_unique<PointTree>(samples.positions);
   }
-  double lambda = options.stiffness;
-  for (int round = 0; round < options.iterations + 1; ++round) {
-    std::vector<double> w(n, 0.0);
-    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 3);
-    uint32_t matched = 0;
-    if (round > 0 && !face_tree.empty()) {
-      std::vector<glm::vec3> normals = vertex_normals(x, maskle.triangles);
-      for (int i = 0; i < n; ++i) {
-        glm::vec3 target;
-        if (points && round <= options.feature_rounds) {
+  const bool have_face = points != nullptr || (face_tree != nullptr && !face_tree->empty());
+
+  // The target of every mask vertex in a round (feature-aware face vertex, or closest surface
+  // point), or none. Each vertex on its own: in parallel, the same result on any thread count.
+  std::vector<glm::vec3> target(n);
+  std::vector<uint8_t> has_target(n);
+  auto match = [&](int round) {
+    const std::vector<glm::vec3> normals = vertex_normals(x, maskle.triangles);
+    const bool feature = points && round <= options.feature_rounds;
+    const bool closest = !feature && face_tree != nullptr && !face_tree->empty();
+    tbb::parallel_for(tbb::blocked_range<int>(0, n, 64), [&](const tbb::blocked_range<int>& r) {
+      std::vector<uint32_t> near;
+      for (int i = r.begin(); i != r.end(); ++i) {
+        has_target[i] = 0;
+        if (feature) {
           points->nearest(x[i], options.neighbours, near);
           float best = std::numeric_limits<float>::infinity();
           int pick = -1;
@@ -136,18 +141,47 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
             }
           }
           if (pick < 0) continue;
-          target = samples.positions[pick];
-        } else {
-          ClosestPoint cp = face_tree.closest(x[i]);
+          target[i] = samples.positions[pick];
+        } else if (closest) {
+          ClosestPoint cp = face_tree->closest(x[i]);
           if (cp.distance > max_dist) continue;
           if (glm::dot(normals[i], triangle_normal(cp.triangle)) < options.min_normal_dot) continue;
-          target = cp.point;
+          target[i] = cp.point;
+        } else {
+          continue;
         }
-        glm::vec3 d = target - x[i];
-        w[i] = 1.0;
-        rhs.row(i) << d.x, d.y, d.z;
-        ++matched;
+        has_target[i] = 1;
       }
+    });
+    uint32_t matched = 0;
+    double distance = 0.0;
+    for (int i = 0; i < n; ++i)
+      if (has_target[i]) {
+        ++matched;
+        distance += glm::length(target[i] - x[i]);
+      }
+    return std::pair<uint32_t, float>(matched, matched ? float(distance / matched / size) : 0.0f);
+  };
+
+  // The system's pattern (lambda L^T L + a diagonal) is the same every round: ordered once.
+  Eigen::SimplicialLDLT<SpMat> solver;
+  SpMat A = LtL;
+  for (int i = 0; i < n; ++i) A.coeffRef(i, i) += 1.0;
+  solver.analyzePattern(A);
+  double lambda = options.stiffness;
+  for (int round = 0; round < options.iterations + 1; ++round) {
+    std::vector<double> w(n, 0.0);
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 3);
+    if (round > 0 && have_face) {
+      const std::pair<uint32_t, float> m = match(round);
+      if (round == 1) stats.match_distance_before = m.second;
+      stats.matched = m.first;
+      for (int i = 0; i < n; ++i)
+        if (has_target[i]) {
+          glm::vec3 d = target[i] - x[i];
+          w[i] = 1.0;
+          rhs.row(i) << d.x, d.y, d.z;
+        }
     }
     for (int k = 0; k < marker_count; ++k) {
       int i = int(maskle.landmarks[k]);
@@ -157,19 +191,19 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
       w[i] += wk;
     }
     for (int i = 0; i < n; ++i) rhs.row(i) *= w[i];
-    SpMat A = lambda * LtL;
+    A = lambda * LtL;
     // A small identity term keeps the system definite for mask parts without any target.
     for (int i = 0; i < n; ++i) A.coeffRef(i, i) += w[i] + 1e-8;
-    Eigen::SimplicialLDLT<SpMat> solver(A);
+    solver.factorize(A);
     if (solver.info() != Eigen::Success)
       throw Error(ExitCode::fit, "", "registration", "the displacement system could not be factorised");
     Eigen::MatrixXd u = solver.solve(rhs);
     for (int i = 0; i < n; ++i) x[i] += glm::vec3(float(u(i, 0)), float(u(i, 1)), float(u(i, 2)));
-    stats.matched = matched;
     stats.iterations = round;
     if (round > 0) lambda *= options.stiffness_decay;
   }
-  stats.mean_distance_after = face_tree.empty() ? 0.0f : mean_distance(x);
+  // How far the registered mask is from the face: the last round's matching once more.
+  if (options.iterations > 0 && have_face) stats.match_distance_after = match(options.iterations).second;
   return stats;
 }
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "helpers.h"
+#include "maskle/error.h"
 #include "maskle/spatial.h"
 
 using namespace maskle;
@@ -31,10 +32,42 @@ TEST(Register, PullsAnOffsetCapOntoTheSphere) {
   std::vector<glm::vec3> x = cap.positions;
   RegisterOptions o;
   o.max_distance = 0.5f;
-  RegisterStats s = register_maskle(x, m, markers, face, tree, 1.0f, o);
-  EXPECT_GT(s.mean_distance_before, 0.07f);
-  EXPECT_LT(s.mean_distance_after, 0.005f) << "registered onto the face";
+  auto mean_distance = [&](const std::vector<glm::vec3>& p) {
+    double sum = 0.0;
+    for (const glm::vec3& q : p) sum += tree.closest(q).distance;
+    return sum / double(p.size());
+  };
+  EXPECT_GT(mean_distance(x), 0.07);
+  RegisterStats s = register_maskle(x, m, markers, face, nullptr, 1.0f, o);
+  EXPECT_LT(mean_distance(x), 0.005) << "registered onto the face";
+  EXPECT_GT(s.match_distance_before, 0.03f) << "after the landmark-only first round";
+  EXPECT_LT(s.match_distance_after, s.match_distance_before / 4) << "matched face vertices drew near";
   EXPECT_EQ(s.matched, cap.positions.size()) << "every vertex found a compatible closest point";
   for (int k = 0; k < marker_count; ++k)
     EXPECT_LT(glm::length(x[lm[k]] - markers[k]), 0.01f) << "landmark " << k << " on its marker";
+}
+
+TEST(Register, ClosestPointRoundsNeedTheFaceTree) {
+  RegisterOptions o;
+  EXPECT_FALSE(uses_face_tree(o)) << "the default matches face vertices only";
+  o.feature_rounds = 5;
+  EXPECT_TRUE(uses_face_tree(o));
+  TriMesh face = test::icosphere(3, 1.0f);
+  TriMesh cap = test::icosphere(2, 1.05f);
+  MarkerIndices lm;
+  MarkerPoints markers;
+  for (int k = 0; k < marker_count; ++k) {
+    lm[k] = uint32_t(k);
+    markers[k] = glm::normalize(cap.positions[k]);
+  }
+  Maskle m = test::maskle_from_mesh(cap, {}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
+  std::vector<glm::vec3> x = cap.positions;
+  o.iterations = 8;
+  o.max_distance = 0.5f;
+  EXPECT_THROW(register_maskle(x, m, markers, face, nullptr, 1.0f, o), Error);
+  TriangleTree tree(face.positions, face.triangles);
+  RegisterStats s = register_maskle(x, m, markers, face, &tree, 1.0f, o);
+  EXPECT_EQ(s.iterations, 8);
+  EXPECT_GT(s.matched, 0u);
+  EXPECT_LT(s.match_distance_after, s.match_distance_before / 2) << "drawn toward the closest surface points";
 }

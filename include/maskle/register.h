@@ -35,14 +35,22 @@ struct RegisterOptions {
 
 struct RegisterStats {
   int iterations = 0;
-  uint32_t matched = 0;            // mask vertices matched in the last round
-  float mean_distance_before = 0;  // mean |closest point - vertex| before / after, face-size units
-  float mean_distance_after = 0;
+  uint32_t matched = 0;  // mask vertices matched in the last round
+  // Mean distance (face-size units) from the matched mask vertices to their targets (the face
+  // vertex of feature-aware matching, or the closest surface point) in the first round, before
+  // any motion, and with the last round's matching once more after the last solve.
+  float match_distance_before = 0;
+  float match_distance_after = 0;
 };
 
+// Whether registration with these options queries the face's triangle tree (closest-point
+// rounds: feature-aware matching off, or more rounds than feature_rounds). The default does not.
+bool uses_face_tree(const RegisterOptions& options);
+
 // positions: the placed mask (in/out), in world space. face: the welded face mesh with normals.
+// face_tree: the face's triangles; may be null when !uses_face_tree(options).
 RegisterStats register_maskle(std::vector<glm::vec3>& positions, const Maskle& maskle,
                               const MarkerPoints& face_markers, const TriMesh& face,
-                              const TriangleTree& face_tree, float size, const RegisterOptions& options = {});
+                              const TriangleTree* face_tree, float size, const RegisterOptions& options = {});
 
 }  // namespace maskle
