@@ -109,17 +109,39 @@ static Adjacency adjacency_from_edges(uint32_t n, std::vector<std::pair<uint32_t
 }
 
 Adjacency vertex_adjacency(uint32_t vertex_count, const std::vector<glm::uvec3>& triangles) {
-  std::vector<std::pair<uint32_t, uint32_t>> edges;
-  edges.reserve(triangles.size() * 6);
-  for (const glm::uvec3& t : triangles) {
-    for (int k = 0; k < 3; ++k) {
-      uint32_t a = t[k], b = t[(k + 1) % 3];
-      if (a == b) continue;
-      edges.emplace_back(a, b);
-      edges.emplace_back(b, a);
-    }
+  // Every corner lists its two triangle neighbours (counted, then filled), then each row is
+  // sorted and made unique on its own: the same rows as sorting all edge pairs, in linear time.
+  std::vector<uint32_t> offsets(size_t(vertex_count) + 1, 0);
+  for (const glm::uvec3& t : triangles)
+    for (int k = 0; k < 3; ++k) offsets[size_t(t[k]) + 1] += (t[(k + 1) % 3] != t[k]) + (t[(k + 2) % 3] != t[k]);
+  for (uint32_t v = 0; v < vertex_count; ++v) offsets[v + 1] += offsets[v];
+  std::vector<uint32_t> raw(offsets.back());
+  {
+    std::vector<uint32_t> fill(offsets.begin(), offsets.end() - 1);
+    for (const glm::uvec3& t : triangles)
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t v = t[k], a = t[(k + 1) % 3], b = t[(k + 2) % 3];
+        if (a != v) raw[fill[v]++] = a;
+        if (b != v) raw[fill[v]++] = b;
+      }
   }
-  return adjacency_from_edges(vertex_count, edges);
+  std::vector<uint32_t> unique_count(vertex_count, 0);
+  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, vertex_count, 1 << 12), [&](const tbb::blocked_range<uint32_t>& r) {
+    for (uint32_t v = r.begin(); v != r.end(); ++v) {
+      auto first = raw.begin() + offsets[v], last = raw.begin() + offsets[v + 1];
+      std::sort(first, last);
+      unique_count[v] = uint32_t(std::unique(first, last) - first);
+    }
+  });
+  Adjacency adj;
+  adj.offsets.assign(size_t(vertex_count) + 1, 0);
+  for (uint32_t v = 0; v < vertex_count; ++v) adj.offsets[v + 1] = adj.offsets[v] + unique_count[v];
+  adj.neighbours.resize(adj.offsets.back());
+  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, vertex_count, 1 << 12), [&](const tbb::blocked_range<uint32_t>& r) {
+    for (uint32_t v = r.begin(); v != r.end(); ++v)
+      std::copy_n(raw.begin() + offsets[v], unique_count[v], adj.neighbours.begin() + adj.offsets[v]);
+  });
+  return adj;
 }
 
 Adjacency polygon_adjacency(uint32_t vertex_count, const std::vector<std::vector<uint32_t>>& faces) {

@@ -172,41 +172,79 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
     std::vector<glm::uvec3> touching;
     for (const glm::uvec3& t : face.triangles)
       if (unknown_id[t.x] >= 0 || unknown_id[t.y] >= 0 || unknown_id[t.z] >= 0) touching.push_back(t);
-    Adjacency adj = vertex_adjacency(nv, touching);
+    const Adjacency adj = vertex_adjacency(nv, touching);
     std::vector<glm::uvec3>().swap(touching);
+    // The unknown vertices fall apart into connected parts (the two sides of the head, the mouth,
+    // the nostrils...) whose systems are independent: each is solved on its own, in parallel.
+    // A part's rows are its vertices in face order, whatever the thread count.
     const int m = int(unknown.size());
-    std::vector<Eigen::Triplet<double>> trip;
-    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(m, nj);
+    std::vector<int> part_of(m, -1);
+    std::vector<std::vector<int>> parts;
     for (int i = 0; i < m; ++i) {
-      uint32_t v = unknown[i];
-      double deg = adj.degree(v);
-      trip.emplace_back(i, i, deg + 1e-9);
-      for (uint32_t k = adj.offsets[v]; k < adj.offsets[v + 1]; ++k) {
-        uint32_t u = adj.neighbours[k];
-        if (unknown_id[u] >= 0) {
-          trip.emplace_back(i, unknown_id[u], -1.0);
-        } else {
-          for (uint32_t j = 0; j < nj; ++j) rhs(i, j) += weights[size_t(u) * nj + j];
+      if (part_of[i] >= 0) continue;
+      const int c = int(parts.size());
+      parts.emplace_back();
+      std::vector<int> stack{i};
+      part_of[i] = c;
+      while (!stack.empty()) {
+        const int a = stack.back();
+        stack.pop_back();
+        parts[c].push_back(a);
+        const uint32_t v = unknown[a];
+        for (uint32_t k = adj.offsets[v]; k < adj.offsets[v + 1]; ++k) {
+          const int b = unknown_id[adj.neighbours[k]];
+          if (b >= 0 && part_of[b] < 0) {
+            part_of[b] = c;
+            stack.push_back(b);
+          }
         }
       }
+      std::sort(parts[c].begin(), parts[c].end());
     }
-    Eigen::SparseMatrix<double> A(m, m);
-    A.setFromTriplets(trip.begin(), trip.end());
-    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
-    Eigen::MatrixXd x = solver.solve(rhs);
-    for (int i = 0; i < m; ++i) {
-      float* row = &weights[size_t(unknown[i]) * nj];
-      double sum = 0.0;
-      for (uint32_t j = 0; j < nj; ++j) sum += std::max(0.0, x(i, j));
-      if (solver.info() != Eigen::Success || !(sum > 1e-6)) {
-        std::fill(row, row + nj, 0.0f);
-        row[0] = 1.0f;
-        ++stats.unweighted;
-        continue;
+    std::vector<int> largest_first(parts.size());
+    for (size_t c = 0; c < parts.size(); ++c) largest_first[c] = int(c);
+    std::stable_sort(largest_first.begin(), largest_first.end(),
+                     [&](int x, int y) { return parts[x].size() > parts[y].size(); });
+    std::vector<uint8_t> solved(m, 0);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, parts.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t pi = r.begin(); pi != r.end(); ++pi) {
+        const std::vector<int>& part = parts[size_t(largest_first[pi])];
+        const int pm = int(part.size());
+        auto local_of = [&](int i) { return int(std::lower_bound(part.begin(), part.end(), i) - part.begin()); };
+        std::vector<Eigen::Triplet<double>> trip;
+        Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(pm, nj);
+        for (int li = 0; li < pm; ++li) {
+          const uint32_t v = unknown[part[li]];
+          trip.emplace_back(li, li, adj.degree(v) + 1e-9);
+          for (uint32_t k = adj.offsets[v]; k < adj.offsets[v + 1]; ++k) {
+            const uint32_t u = adj.neighbours[k];
+            if (unknown_id[u] >= 0) {
+              trip.emplace_back(li, local_of(unknown_id[u]), -1.0);
+            } else {
+              for (uint32_t j = 0; j < nj; ++j) rhs(li, j) += weights[size_t(u) * nj + j];
+            }
+          }
+        }
+        Eigen::SparseMatrix<double> A(pm, pm);
+        A.setFromTriplets(trip.begin(), trip.end());
+        std::vector<Eigen::Triplet<double>>().swap(trip);
+        Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+        const Eigen::MatrixXd x = solver.solve(rhs);
+        for (int li = 0; li < pm; ++li) {
+          float* row = &weights[size_t(unknown[part[li]]) * nj];
+          double sum = 0.0;
+          for (uint32_t j = 0; j < nj; ++j) sum += std::max(0.0, x(li, j));
+          if (solver.info() != Eigen::Success || !(sum > 1e-6)) {
+            std::fill(row, row + nj, 0.0f);
+            row[0] = 1.0f;
+            continue;
+          }
+          for (uint32_t j = 0; j < nj; ++j) row[j] = float(std::max(0.0, x(li, j)) / sum);
+          solved[part[li]] = 1;
+        }
       }
-      for (uint32_t j = 0; j < nj; ++j) row[j] = float(std::max(0.0, x(i, j)) / sum);
-      ++stats.inpainted;
-    }
+    }, tbb::simple_partitioner());  // one part per task: the largest ones start first, on their own
+    for (int i = 0; i < m; ++i) ++(solved[i] ? stats.inpainted : stats.unweighted);
   }
 
   // Normalise rows (interpolated rows sum to one up to rounding; keep them exact for smoothing).
