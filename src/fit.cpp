@@ -84,7 +84,7 @@ struct Region {
   static constexpr uint32_t none = ~0u;
 };
 
-Region weight_region(const TriMesh& face, const Ball& sphere, int rings) {
+Region weight_region(TriMesh&& face, const Ball& sphere, int rings) {
   const size_t nv = face.positions.size();
   std::vector<uint8_t> core(nv, 0);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
@@ -100,26 +100,27 @@ Region weight_region(const TriMesh& face, const Ball& sphere, int rings) {
   Region out;
   out.index.assign(nv, Region::none);
   std::vector<uint8_t> used(core);
-  size_t nt = 0;
   for (const glm::uvec3& t : face.triangles)
-    if (core[t.x] || core[t.y] || core[t.z]) {
-      used[t.x] = used[t.y] = used[t.z] = 1;
-      ++nt;
-    }
+    if (core[t.x] || core[t.y] || core[t.z]) used[t.x] = used[t.y] = used[t.z] = 1;
   uint32_t n = 0;
   for (size_t v = 0; v < nv; ++v)
     if (used[v]) out.index[v] = n++;
-  out.mesh.positions.resize(n);
-  out.mesh.normals.resize(n);
+  // Compacted in place (the new index of a vertex or triangle is never above its old one): no
+  // second copy of the face.
   for (size_t v = 0; v < nv; ++v)
     if (used[v]) {
-      out.mesh.positions[out.index[v]] = face.positions[v];
-      out.mesh.normals[out.index[v]] = face.normals[v];
+      face.positions[out.index[v]] = face.positions[v];
+      face.normals[out.index[v]] = face.normals[v];
     }
-  out.mesh.triangles.reserve(nt);
-  for (const glm::uvec3& t : face.triangles)
-    if (core[t.x] || core[t.y] || core[t.z])
-      out.mesh.triangles.emplace_back(out.index[t.x], out.index[t.y], out.index[t.z]);
+  face.positions.resize(n);
+  face.normals.resize(n);
+  size_t nt = 0;
+  for (size_t i = 0; i < face.triangles.size(); ++i) {
+    const glm::uvec3 t = face.triangles[i];
+    if (core[t.x] || core[t.y] || core[t.z]) face.triangles[nt++] = glm::uvec3(out.index[t.x], out.index[t.y], out.index[t.z]);
+  }
+  face.triangles.resize(nt);
+  out.mesh = std::move(face);
   return out;
 }
 
@@ -253,9 +254,9 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
     RayCaster rays(fitted, maskle.triangles);
     TriangleTree mask_tree(fitted, maskle.triangles);
     const Ball sphere = bounding_ball(fitted);
-    part = weight_region(mesh, Ball{sphere.centre, sphere.radius * options.transfer_options.sphere_scale},
+    // The whole welded face is not needed any more: it becomes the part.
+    part = weight_region(std::move(mesh), Ball{sphere.centre, sphere.radius * options.transfer_options.sphere_scale},
                          smooth_rings);
-    mesh = TriMesh();  // the whole welded face is not needed any more
     TransferStats ts;
     w = transfer_weights(part.mesh, maskle, fitted, rays, mask_tree, frame.size, options.transfer_options, &ts);
     ts.unweighted += weld.count - uint32_t(part.mesh.positions.size());  // the root rows outside the part

@@ -55,23 +55,32 @@ struct Samples {
 };
 
 static Samples surface_samples(const TriMesh& face, const glm::vec3& centre, float radius) {
-  Samples s;
-  std::vector<char> taken(face.positions.size(), 0);
+  const size_t nv = face.positions.size();
+  std::vector<uint8_t> inside(nv), taken(nv, 0);
   const float r2 = radius * radius;
-  auto inside = [&](uint32_t v) {
-    glm::vec3 d = face.positions[v] - centre;
-    return glm::dot(d, d) <= r2;
-  };
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t v = r.begin(); v != r.end(); ++v) {
+      glm::vec3 d = face.positions[v] - centre;
+      inside[v] = glm::dot(d, d) <= r2;
+    }
+  });
+  size_t count = 0;
   for (const glm::uvec3& f : face.triangles) {
-    const uint32_t v[3] = {f.x, f.y, f.z};
-    if (!inside(v[0]) && !inside(v[1]) && !inside(v[2])) continue;
-    for (uint32_t c : v)
-      if (!taken[c]) {
-        taken[c] = 1;
-        s.positions.push_back(face.positions[c]);
-        s.normals.push_back(face.normals[c]);
+    if (!inside[f.x] && !inside[f.y] && !inside[f.z]) continue;
+    for (int k = 0; k < 3; ++k)
+      if (!taken[f[k]]) {
+        taken[f[k]] = 1;
+        ++count;
       }
   }
+  Samples s;
+  s.positions.reserve(count);
+  s.normals.reserve(count);
+  for (size_t v = 0; v < nv; ++v)  // in face order
+    if (taken[v]) {
+      s.positions.push_back(face.positions[v]);
+      s.normals.push_back(face.normals[v]);
+    }
   return s;
 }
 

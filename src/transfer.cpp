@@ -176,9 +176,10 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
     std::vector<glm::uvec3>().swap(touching);
     // The unknown vertices fall apart into connected parts (the two sides of the head, the mouth,
     // the nostrils...) whose systems are independent: each is solved on its own, in parallel.
-    // A part's rows are its vertices in face order, whatever the thread count.
+    // A part's rows are its vertices in the order of a search from its first vertex in face
+    // order, whatever the thread count.
     const int m = int(unknown.size());
-    std::vector<int> part_of(m, -1);
+    std::vector<int> part_of(m, -1), local_of(m, -1);
     std::vector<std::vector<int>> parts;
     for (int i = 0; i < m; ++i) {
       if (part_of[i] >= 0) continue;
@@ -189,6 +190,7 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
       while (!stack.empty()) {
         const int a = stack.back();
         stack.pop_back();
+        local_of[a] = int(parts[c].size());
         parts[c].push_back(a);
         const uint32_t v = unknown[a];
         for (uint32_t k = adj.offsets[v]; k < adj.offsets[v + 1]; ++k) {
@@ -199,7 +201,6 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
           }
         }
       }
-      std::sort(parts[c].begin(), parts[c].end());
     }
     std::vector<int> largest_first(parts.size());
     for (size_t c = 0; c < parts.size(); ++c) largest_first[c] = int(c);
@@ -210,7 +211,6 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
       for (size_t pi = r.begin(); pi != r.end(); ++pi) {
         const std::vector<int>& part = parts[size_t(largest_first[pi])];
         const int pm = int(part.size());
-        auto local_of = [&](int i) { return int(std::lower_bound(part.begin(), part.end(), i) - part.begin()); };
         std::vector<Eigen::Triplet<double>> trip;
         Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(pm, nj);
         for (int li = 0; li < pm; ++li) {
@@ -219,7 +219,7 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
           for (uint32_t k = adj.offsets[v]; k < adj.offsets[v + 1]; ++k) {
             const uint32_t u = adj.neighbours[k];
             if (unknown_id[u] >= 0) {
-              trip.emplace_back(li, local_of(unknown_id[u]), -1.0);
+              trip.emplace_back(li, local_of[unknown_id[u]], -1.0);
             } else {
               for (uint32_t j = 0; j < nj; ++j) rhs(li, j) += weights[size_t(u) * nj + j];
             }
