@@ -22,6 +22,13 @@ find_package(CLI11 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
+# Debian libdraco-dev 1.5.5: compressed input (src/draco_decode.cpp). Its libdraco.so also exports
+# the symbols of an older tinygltf it embeds, with another Model layout; the dynamic linker binds
+# every tinygltf call of the process to the library that comes first, so TinyGLTF::TinyGLTF must
+# precede draco::draco in every link line (maskle_core below, tests/CMakeLists.txt); otherwise
+# loading any glTF crashes.
+find_package(draco CONFIG REQUIRED)
+find_package(meshoptimizer CONFIG REQUIRED)  # Debian libmeshoptimizer-dev 0.18 (src/meshopt_decode.cpp)
 
 # ---- the core library -------------------------------------------------------------------------
 add_library(maskle_core STATIC
@@ -31,6 +38,8 @@ add_library(maskle_core STATIC
   src/markers.cpp
   src/maskle_asset.cpp
   src/gltf_io.cpp
+  src/draco_decode.cpp
+  src/meshopt_decode.cpp
   src/raycast.cpp
   src/spatial.cpp
   src/placement.cpp
@@ -52,7 +61,8 @@ target_compile_features(maskle_core PUBLIC cxx_std_17)
 target_include_directories(maskle_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(maskle_core
   PUBLIC glm::glm
-  PRIVATE TinyGLTF::TinyGLTF embree CGAL::CGAL nlohmann_json::nlohmann_json Eigen3::Eigen TBB::tbb Threads::Threads)
+  PRIVATE TinyGLTF::TinyGLTF embree CGAL::CGAL nlohmann_json::nlohmann_json Eigen3::Eigen TBB::tbb Threads::Threads
+          draco::draco meshoptimizer::meshoptimizer)  # draco after TinyGLTF (see find_package(draco) above)
 target_compile_definitions(maskle_core PUBLIC GLM_FORCE_XYZW_ONLY PRIVATE MASKLE_VERSION="${PROJECT_VERSION}")
 set_target_properties(maskle_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

@@ -20,7 +20,11 @@ add_executable(maskle_tests
   batch_test.cpp
   preview_test.cpp
 )
-target_link_libraries(maskle_tests PRIVATE maskle::core GTest::gtest GTest::gtest_main)
+# Draco's and meshoptimizer's encoders make the compressed inputs of gltf_io_test.cpp. TinyGLTF
+# before draco: Debian's libdraco.so also exports tinygltf symbols (its own, older copy), and the
+# library first in the link line provides them to the whole process (see CMakeLists.txt).
+target_link_libraries(maskle_tests PRIVATE maskle::core GTest::gtest GTest::gtest_main
+                      TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer)
 target_include_directories(maskle_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(maskle_tests PRIVATE
   MASKLE_TEST_DATA="${PROJECT_SOURCE_DIR}"
@@ -39,3 +43,6 @@ set_tests_properties(e2e_batch PROPERTIES TIMEOUT 600)
 # Real-world and bad input through the CLI: variety, bad files, skins, --bind, disk full, inputs kept.
 add_test(NAME e2e_robust COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/robust_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_robust PROPERTIES TIMEOUT 600)
+# Compressed input: the example face re-encoded by gltf-transform (Draco, meshopt), fitted, validated, compared.
+add_test(NAME e2e_codec COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/codec_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e_codec PROPERTIES TIMEOUT 600)

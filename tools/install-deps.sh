@@ -7,7 +7,7 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 
 packages=(cmake g++ make pkg-config libtinygltf-dev libglm-dev libembree-dev libcgal-dev nlohmann-json3-dev
           libcli11-dev libeigen3-dev libtbb-dev libstb-dev libgtest-dev libbenchmark-dev python3-numpy
-          clang libclang-rt-14-dev time)
+          libdraco-dev libmeshoptimizer-dev clang libclang-rt-14-dev time)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -23,8 +23,10 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
-# Test clients from npm (Khronos glTF-Validator, three.js; versions pinned in tests/e2e/package.json).
-if [ ! -d "$here/tests/e2e/node_modules/gltf-validator" ] || [ ! -d "$here/tests/e2e/node_modules/three" ]; then
+# Test clients from npm (Khronos glTF-Validator, three.js, gltf-transform for compressed inputs;
+# versions pinned in tests/e2e/package.json).
+if [ ! -d "$here/tests/e2e/node_modules/gltf-validator" ] || [ ! -d "$here/tests/e2e/node_modules/three" ] ||
+   [ ! -d "$here/tests/e2e/node_modules/@gltf-transform/cli" ]; then
   echo "install-deps: npm install in tests/e2e"
   (cd "$here/tests/e2e" && npm install --no-audit --no-fund --loglevel=error >/dev/null)
 fi
