@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # End-to-end robustness tests of `maskle fit` (issue 6, docs/robustness.md): real-world glTF
 # variety made here from the bundled example face (external .bin + image, data URIs, centimetres,
-# millimetres with a rotation, an eyeball mesh, a body skin, Draco), bad input (one line naming
-# the file and the field, the documented exit code, no output) and faults (disk full, inputs
-# never modified, byte-identical outputs). Usage: robust_e2e.sh MASKLE_BINARY PROJECT_ROOT
+# millimetres with a rotation, an eyeball mesh, a body skin), bad input (one line naming the file
+# and the field, the documented exit code, no output; compressed input: codec_e2e.sh) and faults
+# (disk full, inputs never modified, byte-identical outputs). Usage: robust_e2e.sh MASKLE_BINARY PROJECT_ROOT
 set -uo pipefail
 source "$(dirname "$0")/lib.sh"
 ex=$root/examples/mh_neutral
@@ -129,7 +129,7 @@ const png = Buffer.from('iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAIAAACQd1PeAAAADElEQVR
   f.doc.skins = [{joints: [1, 2], inverseBindMatrices: n - 1, skeleton: 1}];
   w('skinned.glb', glb(f.doc, f.bin));
 }
-// Draco, NaN, accessor out of range, JSON syntax error, corrupt GLB.
+// Draco extension over uncompressed data, NaN, accessor out of range, JSON syntax error, corrupt GLB.
 {
   const d = clone(face.doc);
   d.extensionsUsed = d.extensionsRequired = ['KHR_draco_mesh_compression'];
@@ -312,7 +312,7 @@ if validate "$tmp/external_out.gltf" "$tmp/datauri_out.glb" "$tmp/cm_out.glb" "$
   "$tmp/skinned_out.glb" "$tmp/spine_out.glb" >"$tmp/val" 2>&1; then pass "validator: 0 errors 0 warnings on every output"; else fail "validator: $(cat "$tmp/val")"; fi
 
 # --- bad input ----------------------------------------------------------------------------------
-expect 2 "Draco-compressed face" "KHR_draco_mesh_compression" -- fit -i "$tmp/draco.glb" -m "$tmp/markers.json" -o "$tmp/x.glb"
+expect 2 "Draco extension over plain data" "KHR_draco_mesh_compression: corrupt Draco data" -- fit -i "$tmp/draco.glb" -m "$tmp/markers.json" -o "$tmp/x.glb"
 expect 2 "NaN position" "nan.glb: accessors\[0\]: non-finite POSITION at vertex 100" -- fit -i "$tmp/nan.glb" -m "$tmp/markers.json" -o "$tmp/x.glb"
 expect 2 "accessor out of its bufferView" "oob.glb: accessors\[1\]" -- fit -i "$tmp/oob.glb" -m "$tmp/markers.json" -o "$tmp/x.glb"
 expect 2 "glTF JSON syntax error" "syntax.gltf" -- fit -i "$tmp/syntax.gltf" -m "$tmp/markers.json" -o "$tmp/x.glb"
