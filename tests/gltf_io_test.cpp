@@ -1360,7 +1360,10 @@ TEST(GltfIo, DracoMeshIsDecoded) {
     int pos_id = -1, normal_id = -1;
     const std::string draco = draco_encode(src, sequential, pos_id, normal_id);
     const DracoFace d = draco_face(src, draco, pos_id, normal_id);
-    const FaceScene f = load_face_from_memory(glb_of(d.doc, d.bin), "draco.glb");
+    const std::string input = glb_of(d.doc, d.bin);
+    // The edgebreaker input is also the fuzz seed tests/fuzz/corpus/gltf/draco_grid.glb.
+    if (!sequential) write_file_atomic(tmp_path("draco_grid.glb"), input);
+    const FaceScene f = load_face_from_memory(input, "draco.glb");
     // 14-bit positions over a 0.5 extent: steps of 3e-5; 10-bit normals: about 2e-3 per component.
     expect_same_mesh(f, src, 1e-4f, 1e-2f, what);
     ASSERT_EQ(f.warnings.size(), 1u) << what << ": a warning about the vertex order";
@@ -1482,7 +1485,9 @@ MeshoptFace meshopt_face(const CodecMesh& m) {
 TEST(GltfIo, MeshoptIsDecoded) {
   const CodecMesh src = codec_mesh();
   const MeshoptFace m = meshopt_face(src);
-  const FaceScene f = load_face_from_memory(glb_of(m.doc, m.bin), "meshopt.glb");
+  const std::string input = glb_of(m.doc, m.bin);
+  write_file_atomic(tmp_path("meshopt_grid.glb"), input);  // also the fuzz seed tests/fuzz/corpus/gltf/meshopt_grid.glb
+  const FaceScene f = load_face_from_memory(input, "meshopt.glb");
   expect_same_mesh(f, src, 0.0f, 2e-2f, "meshopt .glb");  // positions lossless, 8-bit octahedral normals
   ASSERT_EQ(f.warnings.size(), 1u) << "a warning about the vertex order";
   EXPECT_NE(f.warnings[0].find("decoded EXT_meshopt_compression"), std::string::npos) << f.warnings[0];

@@ -3,7 +3,9 @@
 files covering the loader's branches (GLB, data URIs, every index type, strips, sparse and
 bufferView-less accessors, quantized attributes, nested TRS/matrix transforms with a mirror,
 a skinned face with inverse bind matrices, morph targets) and a few markers files. The paper
-Maskle (maskles/paper.glb, 12 KB) is copied in as the Maskle seed. Run from anywhere:
+Maskle (maskles/paper.glb, 12 KB) is copied in as the Maskle seed. The compressed-input seeds
+draco_grid.glb and meshopt_grid.glb are not written here (no encoder in Python): they are the inputs
+of GltfIo.DracoMeshIsDecoded / MeshoptIsDecoded, copied from build/tests/tmp/. Run from anywhere:
 python3 tests/fuzz/make_corpus.py"""
 import base64, json, os, shutil, struct
 
