@@ -108,25 +108,34 @@ static Adjacency adjacency_from_edges(uint32_t n, std::vector<std::pair<uint32_t
   return adj;
 }
 
-Adjacency vertex_adjacency(uint32_t vertex_count, const std::vector<glm::uvec3>& triangles) {
-  // Every corner lists its two triangle neighbours (counted, then filled), then each row is
-  // sorted and made unique on its own: the same rows as sorting all edge pairs, in linear time.
-  std::vector<uint32_t> offsets(size_t(vertex_count) + 1, 0);
+namespace {
+
+// The rows of the vertices that `row_of` gives a row (row_of(v) < rows): every corner lists its two
+// triangle neighbours (counted, then filled), then each row is sorted and made unique on its own:
+// the same rows as sorting all edge pairs, in linear time.
+template <class RowOf>
+Adjacency adjacency_rows(const std::vector<glm::uvec3>& triangles, uint32_t rows, RowOf row_of) {
+  std::vector<uint32_t> offsets(size_t(rows) + 1, 0);
   for (const glm::uvec3& t : triangles)
-    for (int k = 0; k < 3; ++k) offsets[size_t(t[k]) + 1] += (t[(k + 1) % 3] != t[k]) + (t[(k + 2) % 3] != t[k]);
-  for (uint32_t v = 0; v < vertex_count; ++v) offsets[v + 1] += offsets[v];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t r = row_of(t[k]);
+      if (r < rows) offsets[size_t(r) + 1] += (t[(k + 1) % 3] != t[k]) + (t[(k + 2) % 3] != t[k]);
+    }
+  for (uint32_t v = 0; v < rows; ++v) offsets[v + 1] += offsets[v];
   std::vector<uint32_t> raw(offsets.back());
   {
     std::vector<uint32_t> fill(offsets.begin(), offsets.end() - 1);
     for (const glm::uvec3& t : triangles)
       for (int k = 0; k < 3; ++k) {
+        const uint32_t r = row_of(t[k]);
+        if (r >= rows) continue;
         const uint32_t v = t[k], a = t[(k + 1) % 3], b = t[(k + 2) % 3];
-        if (a != v) raw[fill[v]++] = a;
-        if (b != v) raw[fill[v]++] = b;
+        if (a != v) raw[fill[r]++] = a;
+        if (b != v) raw[fill[r]++] = b;
       }
   }
-  std::vector<uint32_t> unique_count(vertex_count, 0);
-  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, vertex_count, 1 << 12), [&](const tbb::blocked_range<uint32_t>& r) {
+  std::vector<uint32_t> unique_count(rows, 0);
+  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, rows, 1 << 12), [&](const tbb::blocked_range<uint32_t>& r) {
     for (uint32_t v = r.begin(); v != r.end(); ++v) {
       auto first = raw.begin() + offsets[v], last = raw.begin() + offsets[v + 1];
       std::sort(first, last);
@@ -134,14 +143,25 @@ Adjacency vertex_adjacency(uint32_t vertex_count, const std::vector<glm::uvec3>&
     }
   });
   Adjacency adj;
-  adj.offsets.assign(size_t(vertex_count) + 1, 0);
-  for (uint32_t v = 0; v < vertex_count; ++v) adj.offsets[v + 1] = adj.offsets[v] + unique_count[v];
+  adj.offsets.assign(size_t(rows) + 1, 0);
+  for (uint32_t v = 0; v < rows; ++v) adj.offsets[v + 1] = adj.offsets[v] + unique_count[v];
   adj.neighbours.resize(adj.offsets.back());
-  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, vertex_count, 1 << 12), [&](const tbb::blocked_range<uint32_t>& r) {
+  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, rows, 1 << 12), [&](const tbb::blocked_range<uint32_t>& r) {
     for (uint32_t v = r.begin(); v != r.end(); ++v)
       std::copy_n(raw.begin() + offsets[v], unique_count[v], adj.neighbours.begin() + adj.offsets[v]);
   });
   return adj;
+}
+
+}  // namespace
+
+Adjacency vertex_adjacency(uint32_t vertex_count, const std::vector<glm::uvec3>& triangles) {
+  return adjacency_rows(triangles, vertex_count, [](uint32_t v) { return v; });
+}
+
+Adjacency vertex_adjacency_rows(const std::vector<glm::uvec3>& triangles, const std::vector<int>& row_of,
+                                uint32_t rows) {
+  return adjacency_rows(triangles, rows, [&](uint32_t v) { return row_of[v] < 0 ? rows : uint32_t(row_of[v]); });
 }
 
 Adjacency polygon_adjacency(uint32_t vertex_count, const std::vector<std::vector<uint32_t>>& faces) {

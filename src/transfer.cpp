@@ -167,13 +167,8 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
     // Harmonic inpainting: for each unknown vertex, deg * w_v - sum_{neighbours} w_u = 0, the
     // neighbours that are known move to the right-hand side. Unknown vertices with no path to a
     // known one keep the root (the system's rows for them are regularised).
-    // Only the rows of unknown vertices are read: the edges of the triangles touching one give
-    // those rows complete (and sorted as over all triangles) at a fraction of the memory.
-    std::vector<glm::uvec3> touching;
-    for (const glm::uvec3& t : face.triangles)
-      if (unknown_id[t.x] >= 0 || unknown_id[t.y] >= 0 || unknown_id[t.z] >= 0) touching.push_back(t);
-    const Adjacency adj = vertex_adjacency(nv, touching);
-    std::vector<glm::uvec3>().swap(touching);
+    // Only the rows of unknown vertices are built (row i: the neighbours of unknown[i]).
+    const Adjacency adj = vertex_adjacency_rows(face.triangles, unknown_id, uint32_t(unknown.size()));
     // The unknown vertices fall apart into connected parts (the two sides of the head, the mouth,
     // the nostrils...) whose systems are independent: each is solved on its own, in parallel.
     // A part's rows are its vertices in the order of a search from its first vertex in face
@@ -192,8 +187,7 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
         stack.pop_back();
         local_of[a] = int(parts[c].size());
         parts[c].push_back(a);
-        const uint32_t v = unknown[a];
-        for (uint32_t k = adj.offsets[v]; k < adj.offsets[v + 1]; ++k) {
+        for (uint32_t k = adj.offsets[a]; k < adj.offsets[a + 1]; ++k) {
           const int b = unknown_id[adj.neighbours[k]];
           if (b >= 0 && part_of[b] < 0) {
             part_of[b] = c;
@@ -214,9 +208,9 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
         std::vector<Eigen::Triplet<double>> trip;
         Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(pm, nj);
         for (int li = 0; li < pm; ++li) {
-          const uint32_t v = unknown[part[li]];
-          trip.emplace_back(li, li, adj.degree(v) + 1e-9);
-          for (uint32_t k = adj.offsets[v]; k < adj.offsets[v + 1]; ++k) {
+          const uint32_t row = uint32_t(part[li]);
+          trip.emplace_back(li, li, adj.degree(row) + 1e-9);
+          for (uint32_t k = adj.offsets[row]; k < adj.offsets[row + 1]; ++k) {
             const uint32_t u = adj.neighbours[k];
             if (unknown_id[u] >= 0) {
               trip.emplace_back(li, local_of[unknown_id[u]], -1.0);
@@ -248,20 +242,23 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
   }
 
   // Normalise rows (interpolated rows sum to one up to rounding; keep them exact for smoothing).
-  for (uint32_t v = 0; v < nv; ++v) {
-    float* row = &weights[size_t(v) * nj];
-    double sum = 0.0;
-    for (uint32_t j = 0; j < nj; ++j) {
-      row[j] = std::max(0.0f, row[j]);
-      sum += row[j];
+  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, nv, 1 << 14), [&](const tbb::blocked_range<uint32_t>& r) {
+    for (uint32_t v = r.begin(); v != r.end(); ++v) {
+      float* row = &weights[size_t(v) * nj];
+      double sum = 0.0;
+      for (uint32_t j = 0; j < nj; ++j) {
+        row[j] = std::max(0.0f, row[j]);
+        sum += row[j];
+      }
+      if (sum > 0.0) {
+        for (uint32_t j = 0; j < nj; ++j) row[j] = float(row[j] / sum);
+      } else {
+        row[0] = 1.0f;
+      }
     }
-    if (sum > 0.0) {
-      for (uint32_t j = 0; j < nj; ++j) row[j] = float(row[j] / sum);
-    } else {
-      row[0] = 1.0f;
-    }
+  });
+  for (uint32_t v = 0; v < nv; ++v)
     if (state[v] == State::outside) ++stats.unweighted;
-  }
   if (stats_out) *stats_out = stats;
   return weights;
 }
