@@ -86,26 +86,40 @@ const png = Buffer.from('iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAIAAACQd1PeAAAADElEQVR
   d2.nodes[0].rotation = [0, s, 0, c];
   w('mm.glb', glb(d2, bin));
 }
-// An eyeball (an octahedron, radius 12 mm) in front of the left eye, and a .gltf of the same.
+// An eyeball (an octahedron, radius 12 mm) in front of the left eye, teeth (a box 36 x 8 x 6 mm
+// just behind the lips' slit) and a tongue (a flat octahedron behind the teeth): separate meshes
+// where the mask goes.
 {
   const f = {doc: clone(face.doc), bin: Buffer.from(face.bin)};
   const m = JSON.parse(fs.readFileSync(path.join(path.dirname(src), 'markers.json'))).markers;
   const p = (i) => [0, 1, 2].map((k) => face.bin.readFloatLE((i * 3 + k) * 4));
-  const a = p(m.eye_left_inner), b = p(m.eye_left_outer);
-  const cx = (a[0] + b[0]) / 2, cy = (a[1] + b[1]) / 2, cz = (a[2] + b[2]) / 2 + 0.004, r = 0.012;
-  const vs = [[r, 0, 0], [-r, 0, 0], [0, r, 0], [0, -r, 0], [0, 0, r], [0, 0, -r]];
-  const pos = Buffer.alloc(6 * 12);
-  vs.forEach((v, i) => v.forEach((x, k) => pos.writeFloatLE(x, (i * 3 + k) * 4)));
-  const tris = [0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5];
-  const idx = Buffer.alloc(tris.length * 2);
-  tris.forEach((t, i) => idx.writeUInt16LE(t, i * 2));
-  const pv = append(f, pos), iv = append(f, idx);
-  f.doc.accessors.push({bufferView: pv, componentType: 5126, count: 6, type: 'VEC3', min: [-r, -r, -r], max: [r, r, r]});
-  f.doc.accessors.push({bufferView: iv, componentType: 5123, count: tris.length, type: 'SCALAR'});
-  const n = f.doc.accessors.length;
-  f.doc.meshes.push({name: 'eye_L', primitives: [{attributes: {POSITION: n - 2}, indices: n - 1}]});
-  f.doc.nodes.push({name: 'eye_L', mesh: 1, translation: [cx, cy, cz]});
-  f.doc.scenes[0].nodes.push(1);
+  const mid = (a, b) => a.map((x, k) => (x + b[k]) / 2);
+  const add_mesh = (name, vs, tris, translation) => {
+    const pos = Buffer.alloc(vs.length * 12);
+    vs.forEach((v, i) => v.forEach((x, k) => pos.writeFloatLE(x, (i * 3 + k) * 4)));
+    const idx = Buffer.alloc(tris.length * 2);
+    tris.forEach((t, i) => idx.writeUInt16LE(t, i * 2));
+    const pv = append(f, pos), iv = append(f, idx);
+    const lo = [0, 1, 2].map((k) => Math.min(...vs.map((v) => Math.fround(v[k]))));
+    const hi = [0, 1, 2].map((k) => Math.max(...vs.map((v) => Math.fround(v[k]))));
+    f.doc.accessors.push({bufferView: pv, componentType: 5126, count: vs.length, type: 'VEC3', min: lo, max: hi});
+    f.doc.accessors.push({bufferView: iv, componentType: 5123, count: tris.length, type: 'SCALAR'});
+    const n = f.doc.accessors.length;
+    f.doc.meshes.push({name, primitives: [{attributes: {POSITION: n - 2}, indices: n - 1}]});
+    f.doc.nodes.push({name, mesh: f.doc.meshes.length - 1, translation});
+    f.doc.scenes[0].nodes.push(f.doc.nodes.length - 1);
+  };
+  const octahedron = (rx, ry, rz) => [[rx, 0, 0], [-rx, 0, 0], [0, ry, 0], [0, -ry, 0], [0, 0, rz], [0, 0, -rz]];
+  const octa_tris = [0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5];
+  const eye = mid(p(m.eye_left_inner), p(m.eye_left_outer));
+  add_mesh('eye_L', octahedron(0.012, 0.012, 0.012), octa_tris, [eye[0], eye[1], eye[2] + 0.004]);
+  const slit = mid(p(m.upper_lip_bottom), p(m.lower_lip_top));
+  const [bx, by, bz] = [0.018, 0.004, 0.003];
+  const box = [];
+  for (let i = 0; i < 8; ++i) box.push([i & 1 ? bx : -bx, i & 2 ? by : -by, i & 4 ? bz : -bz]);
+  const box_tris = [0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5];
+  add_mesh('teeth', box, box_tris, [slit[0], slit[1], slit[2] - 0.006]);
+  add_mesh('tongue', octahedron(0.016, 0.003, 0.014), octa_tris, [slit[0], slit[1] - 0.006, slit[2] - 0.022]);
   w('eye.glb', glb(f.doc, f.bin));
 }
 // The face skinned to a body: spine (0, 0.4, 0) -> head (0, 0.6, 0); every vertex 0.8 head 0.2 spine.
@@ -270,13 +284,21 @@ grep -q '"images"' "$tmp/external_out.gltf" && grep -q '"bufferView"' "$tmp/exte
 expect 0 "eyeball mesh: picked the face with a warning" "several triangle meshes" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/eye_out.glb" --method paper --maskle "$root/maskles/paper.glb"
 fit -i "$ex/face.glb" -m "$tmp/markers.json" -o "$tmp/noeye_out.glb" --method paper --maskle "$root/maskles/paper.glb" 2>/dev/null
 node "$tmp/weights.js" "$tmp/noeye_out.glb" "$tmp/eye_out.glb" 1e-9 >"$tmp/cmp" 2>&1 &&
-  pass "the eyeball does not change the shrinking (identical weights)" || fail "eyeball changes the weights: $(head -c 300 "$tmp/cmp")"
-expect 0 "--bind eye_L=brow_L" "" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/bind_out.glb" --bind eye_L=brow_L
+  pass "the eyeball, teeth and tongue do not change the shrinking (identical weights)" || fail "the extra meshes change the weights: $(head -c 300 "$tmp/cmp")"
+fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/eye_default_out.glb" 2>/dev/null
+fit -i "$ex/face.glb" -m "$tmp/markers.json" -o "$tmp/noeye_default_out.glb" 2>/dev/null
+node "$tmp/weights.js" "$tmp/noeye_default_out.glb" "$tmp/eye_default_out.glb" 1e-9 >"$tmp/cmp" 2>&1 &&
+  pass "default method: the extra meshes do not change the weights" || fail "default method: the extra meshes change the weights: $(head -c 300 "$tmp/cmp")"
+expect 0 "--bind eye_L=brow_L --bind teeth=jaw --bind tongue=jaw" "" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/bind_out.glb" --bind eye_L=brow_L --bind teeth=jaw --bind tongue=jaw
 node -e '
 const b = require("fs").readFileSync(process.argv[1]), d = JSON.parse(b.subarray(20, 20 + b.readUInt32LE(12)));
-const eye = d.nodes.findIndex((n) => n.name === "eye_L" && n.mesh !== undefined);
-const brow = d.nodes.find((n) => n.name === "brow_L");
-process.exit(brow.children && brow.children.includes(eye) ? 0 : 1)' "$tmp/bind_out.glb" && pass "eye_L is a child of brow_L" || fail "eye_L not bound"
+const node = (name) => d.nodes.findIndex((n) => n.name === name && n.mesh !== undefined);
+const joint = (name) => d.nodes.find((n) => n.name === name && n.mesh === undefined);
+const under = (mesh, j) => (joint(j).children || []).includes(node(mesh));
+const roots = d.scenes[d.scene || 0].nodes;
+const ok = under("eye_L", "brow_L") && under("teeth", "jaw") && under("tongue", "jaw") &&
+  ["eye_L", "teeth", "tongue"].every((n) => !roots.includes(node(n)));
+process.exit(ok ? 0 : 1)' "$tmp/bind_out.glb" && pass "eye_L under brow_L, teeth and tongue under jaw, none a scene root" || fail "meshes not bound"
 expect 1 "--bind unknown joint" "no joint named 'nose'" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --bind eye_L=nose
 expect 1 "--bind without =" "MESH=JOINT" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --bind eye_L
 expect 0 "--node face" "" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/node_out.glb" --node face
