@@ -11,9 +11,10 @@
 # and measures the wall time of each process (date around it) and its peak memory
 # (/usr/bin/time "Maximum resident set size"). Prints one table (vertices, floor, fit, ratios,
 # memory, per-stage seconds of the -j2 run, the transfer+smoothing speed-up -j1/-j2) and the
-# target checks. Small sizes (< 100k vertices) take the best of REPEAT_SMALL runs (default 3).
+# target checks. Small sizes (< 100k vertices) take the best of REPEAT_SMALL runs (default 3),
+# the others the best of REPEAT_LARGE (default 1; 3 for a record on a shared machine).
 #
-# Environment: SIZES (default "5000 50000 500000 2000000"), REPEAT_SMALL (3), KEEP (0),
+# Environment: SIZES (default "5000 50000 500000 2000000"), REPEAT_SMALL (3), REPEAT_LARGE (1), KEEP (0),
 # FIT_ARGS (extra arguments for maskle fit, e.g. "--smooth 2" or "--method paper").
 # Runtime on a 2-core machine: a few minutes, most of it the 2M case.
 set -euo pipefail
@@ -23,6 +24,7 @@ root="$(cd "$here/.." && pwd)"
 build="${1:-$root/build-perf}"
 sizes="${SIZES:-5000 50000 500000 2000000}"
 repeat_small="${REPEAT_SMALL:-3}"
+repeat_large="${REPEAT_LARGE:-1}"
 fit_args="${FIT_ARGS:-}"
 
 if [[ ! -x /usr/bin/time ]]; then
@@ -79,7 +81,7 @@ for target in $sizes; do
   else
     split=$("$dense" -i "$example/face.glb" -m "$example/markers.json" -o "$dir" --target-vertices "$target" | awk '{print $6}')
   fi
-  n=1
+  n="$repeat_large"
   ((target < 100000)) && n="$repeat_small"
   echo "perf.sh: size ~$target (split $split): floor, fit -j2, fit -j1 (best of $n)" >&2
   best_of "$n" "$dir/floor" "$floor" -i "$dir/face.glb" -o "$dir/floor_out.glb"
