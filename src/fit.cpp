@@ -37,7 +37,7 @@ FitOptions fit_options_for(Method method) {
     o.transfer_options.max_distance = 0.1f;
     o.transfer_options.min_normal_dot = 0.5f;
     o.transfer_options.closest_fallback = true;
-    o.transfer_options.fallback_distance = 0.05f;
+    o.transfer_options.fallback_distance = 0.3f;
     o.transfer_options.inpaint = true;
     o.transfer_options.inpaint_distance = 0.15f;
     o.smooth.iterations = 0;  // the baked weights are already smooth; smoothing blurs the lip borders

@@ -31,7 +31,7 @@ struct TransferOptions {
   // missed, gated by fallback_distance and min_normal_dot, and a harmonic inpainting of vertices
   // near the mask (within inpaint_distance) that are still unmatched.
   bool closest_fallback = false;
-  float fallback_distance = 0.05f;
+  float fallback_distance = 0.05f;  // face-size units (the default method uses 0.3: fit_options_for)
   bool inpaint = false;
   float inpaint_distance = 0.1f;
 };
