@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "helpers.h"
+#include "maskle/fit.h"
 #include "maskle/raycast.h"
 #include "maskle/spatial.h"
 
@@ -98,4 +99,46 @@ TEST(Transfer, RobustFallbackAndInpainting) {
     EXPECT_NEAR(sum, 1.0f, 1e-5f) << "row " << v;
     for (int j = 0; j < 3; ++j) EXPECT_GE(r.w[v * 3 + j], 0.0f) << "row " << v;
   }
+}
+
+// Two strips beside the mask whose rays miss (the fallback is off by distance) are two separate
+// parts of the inpainting: each is solved on its own and takes the constant value of the column it
+// borders (the mask's weight depends on x only), whatever the thread count.
+TEST(Transfer, InpaintsSeparatePartsIndependently) {
+  TriMesh g = test::grid(6, 6, -0.25f, 1.25f, -0.25f, 1.25f, 0.0f);
+  MarkerIndices lm;
+  for (int k = 0; k < marker_count; ++k) lm[k] = uint32_t(k);
+  auto in_x = [](const glm::vec3& p, uint32_t j) { return j == 1 ? 0.3f * (p.x + 0.25f) : 0.0f; };
+  Maskle m = test::maskle_from_mesh(g, {"a", "b"}, in_x, lm);
+  const int nx = 20, ny = 10;
+  const float x0 = -1.13f, x1 = 2.13f, step = (x1 - x0) / nx;
+  TriMesh face = test::grid(nx, ny, x0, x1, 0.0f, 1.0f, 0.01f);  // columns 6..14 over the mask
+  TransferOptions o;
+  o.sphere_scale = 2.5f;
+  o.closest_fallback = true;
+  o.fallback_distance = 1e-6f;
+  o.inpaint = true;
+  o.inpaint_distance = 5.0f;
+  std::vector<float> w1, w2;
+  TransferRun r;
+  {
+    auto limit = limit_threads(1);
+    w1 = run(face, m, o).w;
+  }
+  {
+    auto limit = limit_threads(2);
+    r = run(face, m, o);
+    w2 = r.w;
+  }
+  EXPECT_EQ(w1, w2) << "the same weights with 1 and 2 threads";
+  EXPECT_EQ(r.stats.ray_hits, uint32_t(9 * (ny + 1)));
+  EXPECT_EQ(r.stats.inpainted, uint32_t(12 * (ny + 1))) << "6 columns on each side";
+  const float left = in_x({x0 + 6 * step, 0, 0}, 1), right = in_x({x0 + 14 * step, 0, 0}, 1);
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 0; i <= nx; ++i) {
+      if (i >= 6 && i <= 14) continue;
+      const size_t v = size_t(j * (nx + 1) + i);
+      EXPECT_NEAR(r.w[v * 3 + 1], i < 6 ? left : right, 1e-5f) << "column " << i << " row " << j;
+      EXPECT_NEAR(r.w[v * 3 + 2], 0.0f, 1e-6f);
+    }
 }
