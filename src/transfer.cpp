@@ -174,14 +174,14 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
     // A part's rows are its vertices in the order of a search from its first vertex in face
     // order, whatever the thread count.
     const int m = int(unknown.size());
-    std::vector<int> part_of(m, -1), local_of(m, -1);
+    std::vector<int> local_of(m, -1);  // row of an unknown vertex in its part (>= 0 once reached)
     std::vector<std::vector<int>> parts;
     for (int i = 0; i < m; ++i) {
-      if (part_of[i] >= 0) continue;
+      if (local_of[i] >= 0) continue;
       const int c = int(parts.size());
       parts.emplace_back();
       std::vector<int> stack{i};
-      part_of[i] = c;
+      local_of[i] = 0;
       while (!stack.empty()) {
         const int a = stack.back();
         stack.pop_back();
@@ -189,8 +189,8 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
         parts[c].push_back(a);
         for (uint32_t k = adj.offsets[a]; k < adj.offsets[a + 1]; ++k) {
           const int b = unknown_id[adj.neighbours[k]];
-          if (b >= 0 && part_of[b] < 0) {
-            part_of[b] = c;
+          if (b >= 0 && local_of[b] < 0) {
+            local_of[b] = 0;
             stack.push_back(b);
           }
         }
