@@ -77,7 +77,7 @@ struct Prepared {
   std::vector<glm::vec3> placed, fitted;
   float fitted_size = 0.0f;
   std::vector<glm::vec3> joints;
-  std::vector<float> weights;  // transfer output
+  WeightRows weights;  // transfer output
   Adjacency adjacency;
   FaceRig rig;
 };
@@ -279,7 +279,7 @@ void BM_Smoothing(benchmark::State& state, uint32_t k, int threads) {
   o.iterations = 2;  // the paper's setting (the default method runs 0 iterations)
   for (auto _ : state) {
     state.PauseTiming();
-    std::vector<float> w = p.weights;
+    WeightRows w = p.weights;
     state.ResumeTiming();
     smooth_weights(w, default_maskle().joint_count(), p.adjacency, o);
     benchmark::DoNotOptimize(w.data());

@@ -19,11 +19,11 @@ static float segment_distance(const glm::vec3& p, const glm::vec3& a, const glm:
   return glm::length(p - (a + t * ab));
 }
 
-std::vector<float> envelope_weights(const std::vector<glm::vec3>& positions, const std::vector<glm::vec3>& joints,
+WeightRows envelope_weights(const std::vector<glm::vec3>& positions, const std::vector<glm::vec3>& joints,
                                     const std::vector<glm::vec3>& tails, float size, const EnvelopeOptions& options) {
   const uint32_t nv = uint32_t(positions.size());
   const uint32_t nj = uint32_t(joints.size());
-  std::vector<float> w(size_t(nv) * nj, 0.0f);
+  WeightRows w(size_t(nv) * nj);  // every element is written below
   const float r0 = options.inner_radius * size, r1 = options.outer_radius * size;
   tbb::parallel_for(tbb::blocked_range<uint32_t>(0, nv, 4096), [&](const tbb::blocked_range<uint32_t>& r) {
     for (uint32_t v = r.begin(); v != r.end(); ++v) {

@@ -234,7 +234,7 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
   // Weights are computed on the part of the face they can reach (rows elsewhere stay root).
   const int smooth_rings = std::max(0, options.smooth.iterations);
   Region part;
-  std::vector<float> w;  // #part vertices x #J
+  WeightRows w;  // #part vertices x #J
   if (options.transfer == TransferKind::envelope) {
     StageTimer st(result.stages, progress, "envelope");
     std::vector<glm::vec3> tails(nj);

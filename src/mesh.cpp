@@ -1,6 +1,7 @@
 #include "maskle/mesh.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 
@@ -112,28 +113,38 @@ namespace {
 
 // The rows of the vertices that `row_of` gives a row (row_of(v) < rows): every corner lists its two
 // triangle neighbours (counted, then filled), then each row is sorted and made unique on its own:
-// the same rows as sorting all edge pairs, in linear time.
+// the same rows as sorting all edge pairs, in linear time. The triangles are counted and filled in
+// parallel: the order in which a row's entries arrive depends on the threads, but every row is
+// sorted afterwards, so the result does not.
 template <class RowOf>
 Adjacency adjacency_rows(const std::vector<glm::uvec3>& triangles, uint32_t rows, RowOf row_of) {
-  std::vector<uint32_t> offsets(size_t(rows) + 1, 0);
-  for (const glm::uvec3& t : triangles)
-    for (int k = 0; k < 3; ++k) {
-      const uint32_t r = row_of(t[k]);
-      if (r < rows) offsets[size_t(r) + 1] += (t[(k + 1) % 3] != t[k]) + (t[(k + 2) % 3] != t[k]);
-    }
-  for (uint32_t v = 0; v < rows; ++v) offsets[v + 1] += offsets[v];
-  std::vector<uint32_t> raw(offsets.back());
-  {
-    std::vector<uint32_t> fill(offsets.begin(), offsets.end() - 1);
-    for (const glm::uvec3& t : triangles)
-      for (int k = 0; k < 3; ++k) {
-        const uint32_t r = row_of(t[k]);
-        if (r >= rows) continue;
-        const uint32_t v = t[k], a = t[(k + 1) % 3], b = t[(k + 2) % 3];
-        if (a != v) raw[fill[r]++] = a;
-        if (b != v) raw[fill[r]++] = b;
+  // for_corners(f): f(row, vertex, next, previous) for each triangle corner that has a row.
+  auto for_corners = [&](auto&& f) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, triangles.size(), 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t i = r.begin(); i != r.end(); ++i) {
+        const glm::uvec3& t = triangles[i];
+        for (int k = 0; k < 3; ++k) {
+          const uint32_t row = row_of(t[k]);
+          if (row < rows) f(row, t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+        }
       }
+    });
+  };
+  std::vector<std::atomic<uint32_t>> cursor(rows);  // value-initialised: zero
+  for_corners([&](uint32_t row, uint32_t v, uint32_t a, uint32_t b) {
+    cursor[row].fetch_add((a != v) + (b != v), std::memory_order_relaxed);
+  });
+  std::vector<uint32_t> offsets(size_t(rows) + 1, 0);
+  for (uint32_t v = 0; v < rows; ++v) {
+    offsets[v + 1] = offsets[v] + cursor[v].load(std::memory_order_relaxed);
+    cursor[v].store(offsets[v], std::memory_order_relaxed);
   }
+  std::vector<uint32_t> raw(offsets.back());
+  for_corners([&](uint32_t row, uint32_t v, uint32_t a, uint32_t b) {
+    uint32_t at = cursor[row].fetch_add((a != v) + (b != v), std::memory_order_relaxed);
+    if (a != v) raw[at++] = a;
+    if (b != v) raw[at] = b;
+  });
   std::vector<uint32_t> unique_count(rows, 0);
   tbb::parallel_for(tbb::blocked_range<uint32_t>(0, rows, 1 << 12), [&](const tbb::blocked_range<uint32_t>& r) {
     for (uint32_t v = r.begin(); v != r.end(); ++v) {

@@ -9,15 +9,15 @@
 
 namespace maskle {
 
-void smooth_weights(std::vector<float>& weights, uint32_t joint_count, const Adjacency& adjacency,
+void smooth_weights(WeightRows& weights, uint32_t joint_count, const Adjacency& adjacency,
                     const SmoothOptions& options) {
   const uint32_t nv = uint32_t(adjacency.offsets.size()) - 1;
   const uint32_t nj = joint_count;
   if (options.iterations <= 0 || nv == 0 || nj == 0) return;
   const float s = options.strength;
   // Rows that are pure root and whose neighbours are too stay unchanged: skip them.
-  auto pure_root = [&](const std::vector<float>& w, uint32_t v) { return w[size_t(v) * nj] == 1.0f; };
-  std::vector<float> next(weights.size());
+  auto pure_root = [&](const WeightRows& w, uint32_t v) { return w[size_t(v) * nj] == 1.0f; };
+  WeightRows next(weights.size());  // every row is written in each iteration
   for (int it = 0; it < options.iterations; ++it) {
     tbb::parallel_for(tbb::blocked_range<uint32_t>(0, nv, 2048), [&](const tbb::blocked_range<uint32_t>& r) {
       std::vector<double> acc(nj);

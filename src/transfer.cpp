@@ -24,7 +24,9 @@ namespace maskle {
 
 namespace {
 
-enum class State : uint8_t { outside, hit, fallback, unmatched };
+// What the ray loop did with a vertex: beyond the mask's sphere, inside it but left on the root,
+// weighted by a ray hit or the closest-point fallback, or left to the inpainting.
+enum class State : uint8_t { outside, root, hit, fallback, unmatched };
 
 struct Sphere {
   glm::vec3 centre{0.0f};
@@ -50,13 +52,13 @@ std::vector<uint32_t> triangle_faces(const Maskle& m) {
 
 }  // namespace
 
-std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
+WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
                                     const std::vector<glm::vec3>& mask_positions, const RayCaster& mask_rays,
                                     const TriangleTree& mask_tree, float size, const TransferOptions& options,
                                     TransferStats* stats_out) {
   const uint32_t nv = uint32_t(face.positions.size());
   const uint32_t nj = maskle.joint_count();
-  std::vector<float> weights(size_t(nv) * nj, 0.0f);
+  WeightRows weights(size_t(nv) * nj);  // each row is first written (and touched) by the ray loop
   std::vector<State> state(nv, State::outside);
 
   const Sphere sphere = bounding_sphere(mask_positions);
@@ -119,6 +121,7 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
   tbb::parallel_for(tbb::blocked_range<uint32_t>(0, nv, 1024), [&](const tbb::blocked_range<uint32_t>& r) {
     for (uint32_t v = r.begin(); v != r.end(); ++v) {
       float* row = &weights[size_t(v) * nj];
+      std::fill(row, row + nj, 0.0f);
       const glm::vec3& p = face.positions[v];
       if (glm::length(p - sphere.centre) > radius) {
         row[0] = 1.0f;
@@ -146,6 +149,7 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
         }
       }
       row[0] = 1.0f;
+      state[v] = State::root;
     }
   });
 
@@ -154,13 +158,17 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
   std::vector<int> unknown_id(nv, -1);
   std::vector<uint32_t> unknown;
   for (uint32_t v = 0; v < nv; ++v) {
-    if (state[v] != State::outside || glm::length(face.positions[v] - sphere.centre) <= radius) ++stats.candidates;
-    if (state[v] == State::hit) ++stats.ray_hits;
-    if (state[v] == State::fallback) ++stats.fallback_hits;
-    if (state[v] == State::unmatched) {
-      unknown_id[v] = int(unknown.size());
-      unknown.push_back(v);
+    switch (state[v]) {
+      case State::outside: ++stats.unweighted; break;
+      case State::root: ++stats.unweighted; break;
+      case State::hit: ++stats.ray_hits; break;
+      case State::fallback: ++stats.fallback_hits; break;
+      case State::unmatched:
+        unknown_id[v] = int(unknown.size());
+        unknown.push_back(v);
+        break;
     }
+    stats.candidates += state[v] != State::outside;
   }
 
   if (!unknown.empty()) {
@@ -205,6 +213,43 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
       for (size_t pi = r.begin(); pi != r.end(); ++pi) {
         const std::vector<int>& part = parts[size_t(largest_first[pi])];
         const int pm = int(part.size());
+        // The rows of a part all get `x` (normalised), or the root where it has no weight.
+        auto finish = [&](int li, const auto& x) {
+          float* row = &weights[size_t(unknown[part[li]]) * nj];
+          double sum = 0.0;
+          for (uint32_t j = 0; j < nj; ++j) sum += std::max(0.0, double(x(j)));
+          if (!(sum > 1e-6)) {
+            std::fill(row, row + nj, 0.0f);
+            row[0] = 1.0f;
+            return;
+          }
+          for (uint32_t j = 0; j < nj; ++j) row[j] = float(std::max(0.0, double(x(j))) / sum);
+          solved[part[li]] = 1;
+        };
+        // When every known neighbour of the part carries the same row, that row is the solution
+        // (a constant satisfies every equation, and the solution is unique): nothing to solve.
+        // With no known neighbour at all the solution is zero: the root. At 2M vertices the two
+        // largest parts (66k unknowns each, beside the mask's edge) have only root rows around.
+        const float* border = nullptr;
+        bool constant = true;
+        for (int li = 0; li < pm && constant; ++li) {
+          const uint32_t row = uint32_t(part[li]);
+          for (uint32_t k = adj.offsets[row]; k < adj.offsets[row + 1]; ++k) {
+            const uint32_t u = adj.neighbours[k];
+            if (unknown_id[u] >= 0) continue;
+            const float* known = &weights[size_t(u) * nj];
+            if (!border) {
+              border = known;
+            } else if (!std::equal(known, known + nj, border)) {
+              constant = false;
+              break;
+            }
+          }
+        }
+        if (constant) {
+          for (int li = 0; li < pm; ++li) finish(li, [&](uint32_t j) { return border ? border[j] : 0.0f; });
+          continue;
+        }
         std::vector<Eigen::Triplet<double>> trip;
         Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(pm, nj);
         for (int li = 0; li < pm; ++li) {
@@ -224,18 +269,8 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
         std::vector<Eigen::Triplet<double>>().swap(trip);
         Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
         const Eigen::MatrixXd x = solver.solve(rhs);
-        for (int li = 0; li < pm; ++li) {
-          float* row = &weights[size_t(unknown[part[li]]) * nj];
-          double sum = 0.0;
-          for (uint32_t j = 0; j < nj; ++j) sum += std::max(0.0, x(li, j));
-          if (solver.info() != Eigen::Success || !(sum > 1e-6)) {
-            std::fill(row, row + nj, 0.0f);
-            row[0] = 1.0f;
-            continue;
-          }
-          for (uint32_t j = 0; j < nj; ++j) row[j] = float(std::max(0.0, x(li, j)) / sum);
-          solved[part[li]] = 1;
-        }
+        const bool ok = solver.info() == Eigen::Success;
+        for (int li = 0; li < pm; ++li) finish(li, [&](uint32_t j) { return ok ? x(li, j) : 0.0; });
       }
     }, tbb::simple_partitioner());  // one part per task: the largest ones start first, on their own
     for (int i = 0; i < m; ++i) ++(solved[i] ? stats.inpainted : stats.unweighted);
@@ -257,8 +292,6 @@ std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
       }
     }
   });
-  for (uint32_t v = 0; v < nv; ++v)
-    if (state[v] == State::outside) ++stats.unweighted;
   if (stats_out) *stats_out = stats;
   return weights;
 }

@@ -11,7 +11,7 @@ TEST(Envelope, InnerFullOuterNothingAndRowsSumToOne) {
   EnvelopeOptions o;
   o.inner_radius = 0.1f;
   o.outer_radius = 0.6f;
-  std::vector<float> w = envelope_weights(p, joints, tails, 1.0f, o);
+  WeightRows w = envelope_weights(p, joints, tails, 1.0f, o);
   EXPECT_FLOAT_EQ(w[0 * 3 + 1], 1.0f) << "at the joint: full weight";
   EXPECT_FLOAT_EQ(w[1 * 3 + 1], 1.0f) << "inside the inner radius";
   EXPECT_NEAR(w[2 * 3 + 1], w[2 * 3 + 2], 1e-6f) << "halfway: both bones alike";

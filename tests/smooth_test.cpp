@@ -13,13 +13,13 @@ TEST(Smooth, KeepsRowsNormalisedAndNonNegative) {
   const uint32_t nv = uint32_t(g.positions.size()), nj = 4;
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
-  std::vector<float> w(nv * nj);
+  WeightRows w(nv * nj);
   for (uint32_t v = 0; v < nv; ++v) {
     float s = 0;
     for (uint32_t j = 0; j < nj; ++j) s += (w[v * nj + j] = u(rng));
     for (uint32_t j = 0; j < nj; ++j) w[v * nj + j] /= s;
   }
-  std::vector<float> before = w;
+  WeightRows before = w;
   Adjacency adj = vertex_adjacency(nv, g.triangles);
   smooth_weights(w, nj, adj, SmoothOptions{5, 0.5f});
   double change = 0;
@@ -38,12 +38,12 @@ TEST(Smooth, KeepsRowsNormalisedAndNonNegative) {
 TEST(Smooth, ZeroIterationsAndPureRootRegionsChangeNothing) {
   TriMesh g = test::grid(4, 4, 0, 1, 0, 1);
   const uint32_t nv = uint32_t(g.positions.size()), nj = 2;
-  std::vector<float> w(nv * nj, 0.0f);
+  WeightRows w(nv * nj, 0.0f);
   for (uint32_t v = 0; v < nv; ++v) w[v * nj] = 1.0f;
   w[0] = 0.0f;
   w[1] = 1.0f;  // vertex 0 fully on joint 1
   Adjacency adj = vertex_adjacency(nv, g.triangles);
-  std::vector<float> same = w;
+  WeightRows same = w;
   smooth_weights(same, nj, adj, SmoothOptions{0, 0.5f});
   EXPECT_EQ(same, w) << "0 iterations";
   smooth_weights(same, nj, adj, SmoothOptions{1, 0.5f});

@@ -24,7 +24,7 @@ Maskle linear_mask() {
 }
 
 struct TransferRun {
-  std::vector<float> w;
+  WeightRows w;
   TransferStats stats;
 };
 
@@ -119,7 +119,7 @@ TEST(Transfer, InpaintsSeparatePartsIndependently) {
   o.fallback_distance = 1e-6f;
   o.inpaint = true;
   o.inpaint_distance = 5.0f;
-  std::vector<float> w1, w2;
+  WeightRows w1, w2;
   TransferRun r;
   {
     auto limit = limit_threads(1);
@@ -140,5 +140,47 @@ TEST(Transfer, InpaintsSeparatePartsIndependently) {
       const size_t v = size_t(j * (nx + 1) + i);
       EXPECT_NEAR(r.w[v * 3 + 1], i < 6 ? left : right, 1e-5f) << "column " << i << " row " << j;
       EXPECT_NEAR(r.w[v * 3 + 2], 0.0f, 1e-6f);
+    }
+}
+
+// A gap between two mask patches with different weights: the vertices over the gap are inpainted
+// by solving the Laplace equation (their border is not one constant row), so at every one of them
+// each weight is the mean of its edge neighbours' and lies between the border's extremes.
+TEST(Transfer, InpaintingBetweenDifferentBordersIsHarmonic) {
+  TriMesh left = test::grid(4, 12, -0.25f, 0.25f, -0.1f, 1.1f, 0.0f);
+  TriMesh right = test::grid(4, 12, 0.75f, 1.25f, -0.1f, 1.1f, 0.0f);
+  TriMesh mask = left;
+  const uint32_t offset = uint32_t(mask.positions.size());
+  mask.positions.insert(mask.positions.end(), right.positions.begin(), right.positions.end());
+  mask.normals.insert(mask.normals.end(), right.normals.begin(), right.normals.end());
+  for (const glm::uvec3& t : right.triangles) mask.triangles.push_back(t + offset);
+  MarkerIndices lm;
+  for (int k = 0; k < marker_count; ++k) lm[k] = uint32_t(k);
+  auto weight = [](const glm::vec3& p, uint32_t j) { return j == 1 ? (p.x < 0.5f ? 0.8f : 0.2f) : 0.1f + 0.1f * p.y; };
+  Maskle m = test::maskle_from_mesh(mask, {"a", "b"}, weight, lm);
+  const int nx = 14, ny = 10;  // x every 0.1 from -0.2: columns 5..9 (x 0.3..0.7) over the gap
+  TriMesh face = test::grid(nx, ny, -0.2f, 1.2f, 0.0f, 1.0f, 0.01f);
+  TransferOptions o;
+  o.sphere_scale = 2.0f;
+  o.closest_fallback = true;
+  o.fallback_distance = 1e-6f;
+  o.inpaint = true;
+  o.inpaint_distance = 5.0f;
+  TransferRun r = run(face, m, o);
+  EXPECT_EQ(r.stats.inpainted, uint32_t(5 * (ny + 1)));
+  const Adjacency adj = vertex_adjacency(uint32_t(face.positions.size()), face.triangles);
+  for (int j = 0; j <= ny; ++j)
+    for (int i = 5; i <= 9; ++i) {
+      const uint32_t v = uint32_t(j * (nx + 1) + i);
+      for (uint32_t k = 0; k < 3; ++k) {
+        double mean = 0.0;
+        for (uint32_t e = adj.offsets[v]; e < adj.offsets[v + 1]; ++e) mean += r.w[size_t(adj.neighbours[e]) * 3 + k];
+        mean /= adj.degree(v);
+        EXPECT_NEAR(r.w[size_t(v) * 3 + k], mean, 1e-5) << "vertex " << v << " joint " << k;
+      }
+      const float a = r.w[size_t(v) * 3 + 1];
+      EXPECT_GT(a, 0.2f + 1e-3f) << "column " << i << " row " << j;
+      EXPECT_LT(a, 0.8f - 1e-3f) << "column " << i << " row " << j;
+      if (i > 5) EXPECT_LT(a, r.w[size_t(v - 1) * 3 + 1]) << "falls from the left patch's 0.8 to the right's 0.2";
     }
 }

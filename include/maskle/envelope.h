@@ -6,6 +6,7 @@
 #include <glm/vec3.hpp>
 
 #include "maskle/mesh.h"
+#include "maskle/weight_rows.h"
 
 namespace maskle {
 
@@ -16,7 +17,7 @@ struct EnvelopeOptions {
 
 // Bones are segments from joint j to tails[j] (a point for tails[j] == joints[j]); joint 0 is the
 // root and takes the remainder. Returns #V x #J rows summing to 1.
-std::vector<float> envelope_weights(const std::vector<glm::vec3>& positions, const std::vector<glm::vec3>& joints,
+WeightRows envelope_weights(const std::vector<glm::vec3>& positions, const std::vector<glm::vec3>& joints,
                                     const std::vector<glm::vec3>& tails, float size,
                                     const EnvelopeOptions& options = {});
 

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "maskle/mesh.h"
+#include "maskle/weight_rows.h"
 
 namespace maskle {
 
@@ -15,7 +16,7 @@ struct SmoothOptions {
 // weights: #V x joint_count, in/out. Rows stay non-negative and sum to one; rows that are
 // entirely root (joint 0) and have only root neighbours do not change. Parallel and deterministic
 // (Jacobi iterations: results do not depend on the thread count).
-void smooth_weights(std::vector<float>& weights, uint32_t joint_count, const Adjacency& adjacency,
+void smooth_weights(WeightRows& weights, uint32_t joint_count, const Adjacency& adjacency,
                     const SmoothOptions& options = {});
 
 }  // namespace maskle

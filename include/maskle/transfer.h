@@ -8,6 +8,7 @@
 
 #include "maskle/maskle_asset.h"
 #include "maskle/mesh.h"
+#include "maskle/weight_rows.h"
 
 namespace maskle {
 
@@ -47,7 +48,7 @@ struct TransferStats {
 
 // Returns #V x #J weights for the face vertices (rows sum to 1; unmatched rows = root joint).
 // face: welded mesh with unit normals. mask_positions/mask_rays/mask_tree: the fitted mask.
-std::vector<float> transfer_weights(const TriMesh& face, const Maskle& maskle,
+WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
                                     const std::vector<glm::vec3>& mask_positions, const RayCaster& mask_rays,
                                     const TriangleTree& mask_tree, float size, const TransferOptions& options,
                                     TransferStats* stats = nullptr);
