@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include <glm/geometric.hpp>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include "maskle/bones.h"
@@ -17,6 +18,7 @@
 #include "maskle/register.h"
 #include "maskle/skin_weights.h"
 #include "maskle/spatial.h"
+#include "maskle/weight_rows.h"
 
 namespace maskle {
 
@@ -80,7 +82,7 @@ MarkerPoints marker_points(const std::vector<glm::vec3>& positions, const Marker
 // changes a row only next to a row that is not pure root; see docs/performance.md).
 struct Region {
   TriMesh mesh;                 // positions and normals copied from the face, triangles re-indexed
-  std::vector<uint32_t> index;  // #V (welded) -> vertex of `mesh`, or `none`
+  std::vector<uint32_t, UninitialisedAllocator<uint32_t>> index;  // #V (welded) -> vertex of `mesh`, or `none`
   static constexpr uint32_t none = ~0u;
 };
 
@@ -97,14 +99,25 @@ Region weight_region(TriMesh&& face, const Ball& sphere, int rings) {
           if (!core[t[k]]) core[t[k]] = 2;
     for (uint8_t& c : core) c = c ? 1 : 0;
   }
-  Region out;
-  out.index.assign(nv, Region::none);
+  // The part's vertices: the core and the other corners of the triangles that touch it (the rim,
+  // found per block in parallel; marking it is the same in any order).
   std::vector<uint8_t> used(core);
-  for (const glm::uvec3& t : face.triangles)
-    if (core[t.x] || core[t.y] || core[t.z]) used[t.x] = used[t.y] = used[t.z] = 1;
+  tbb::enumerable_thread_specific<std::vector<uint32_t>> rim;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, face.triangles.size(), 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<uint32_t>& mine = rim.local();
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      const glm::uvec3& t = face.triangles[i];
+      if ((core[t.x] || core[t.y] || core[t.z]) && !(core[t.x] && core[t.y] && core[t.z]))
+        for (int k = 0; k < 3; ++k)
+          if (!core[t[k]]) mine.push_back(t[k]);
+    }
+  });
+  for (const std::vector<uint32_t>& mine : rim)
+    for (uint32_t v : mine) used[v] = 1;
+  Region out;
+  out.index.resize(nv);  // every entry is written here
   uint32_t n = 0;
-  for (size_t v = 0; v < nv; ++v)
-    if (used[v]) out.index[v] = n++;
+  for (size_t v = 0; v < nv; ++v) out.index[v] = used[v] ? n++ : Region::none;
   // Compacted in place (the new index of a vertex or triangle is never above its old one): no
   // second copy of the face.
   for (size_t v = 0; v < nv; ++v)

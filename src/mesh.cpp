@@ -170,8 +170,7 @@ Adjacency vertex_adjacency(uint32_t vertex_count, const std::vector<glm::uvec3>&
   return adjacency_rows(triangles, vertex_count, [](uint32_t v) { return v; });
 }
 
-Adjacency vertex_adjacency_rows(const std::vector<glm::uvec3>& triangles, const std::vector<int>& row_of,
-                                uint32_t rows) {
+Adjacency vertex_adjacency_rows(const std::vector<glm::uvec3>& triangles, const int* row_of, uint32_t rows) {
   return adjacency_rows(triangles, rows, [&](uint32_t v) { return row_of[v] < 0 ? rows : uint32_t(row_of[v]); });
 }
 

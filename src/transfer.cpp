@@ -60,6 +60,9 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
   const uint32_t nj = maskle.joint_count();
   WeightRows weights(size_t(nv) * nj);  // each row is first written (and touched) by the ray loop
   std::vector<State> state(nv, State::outside);
+  // Row of an unmatched vertex in the inpainting, -1 for the others: set to -1 by the ray loop
+  // (its first touch, in parallel), numbered after it.
+  std::vector<int, UninitialisedAllocator<int>> unknown_id(nv);
 
   const Sphere sphere = bounding_sphere(mask_positions);
   const float radius = sphere.radius * options.sphere_scale;
@@ -122,6 +125,7 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
     for (uint32_t v = r.begin(); v != r.end(); ++v) {
       float* row = &weights[size_t(v) * nj];
       std::fill(row, row + nj, 0.0f);
+      unknown_id[v] = -1;
       const glm::vec3& p = face.positions[v];
       if (glm::length(p - sphere.centre) > radius) {
         row[0] = 1.0f;
@@ -155,7 +159,6 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
 
   TransferStats stats;
   stats.vertices = nv;
-  std::vector<int> unknown_id(nv, -1);
   std::vector<uint32_t> unknown;
   for (uint32_t v = 0; v < nv; ++v) {
     switch (state[v]) {
@@ -176,7 +179,7 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
     // neighbours that are known move to the right-hand side. Unknown vertices with no path to a
     // known one keep the root (the system's rows for them are regularised).
     // Only the rows of unknown vertices are built (row i: the neighbours of unknown[i]).
-    const Adjacency adj = vertex_adjacency_rows(face.triangles, unknown_id, uint32_t(unknown.size()));
+    const Adjacency adj = vertex_adjacency_rows(face.triangles, unknown_id.data(), uint32_t(unknown.size()));
     // The unknown vertices fall apart into connected parts (the two sides of the head, the mouth,
     // the nostrils...) whose systems are independent: each is solved on its own, in parallel.
     // A part's rows are its vertices in the order of a search from its first vertex in face

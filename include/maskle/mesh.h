@@ -38,9 +38,8 @@ struct Adjacency {
 };
 Adjacency vertex_adjacency(uint32_t vertex_count, const std::vector<glm::uvec3>& triangles);
 // Only the rows of some vertices: row r lists the neighbours (vertex indices) of the vertex v with
-// row_of[v] == r (row_of: #V, -1 = no row); the same lists as vertex_adjacency's rows.
-Adjacency vertex_adjacency_rows(const std::vector<glm::uvec3>& triangles, const std::vector<int>& row_of,
-                                uint32_t rows);
+// row_of[v] == r (row_of: #V entries, -1 = no row); the same lists as vertex_adjacency's rows.
+Adjacency vertex_adjacency_rows(const std::vector<glm::uvec3>& triangles, const int* row_of, uint32_t rows);
 // Adjacency from polygon faces (triangles and quads): quad diagonals are not edges.
 Adjacency polygon_adjacency(uint32_t vertex_count, const std::vector<std::vector<uint32_t>>& faces);
 
