@@ -153,14 +153,17 @@ Adjacency adjacency_rows(const std::vector<glm::uvec3>& triangles, uint32_t rows
       unique_count[v] = uint32_t(std::unique(first, last) - first);
     }
   });
+  // The unique entries move down in place, row after row (a row never moves up): no second array
+  // to allocate and first touch (at 2M vertices 47 MB, 0.18 s of page faults on the benchmark
+  // machine). The neighbours keep raw's capacity, about twice their size.
   Adjacency adj;
   adj.offsets.assign(size_t(rows) + 1, 0);
-  for (uint32_t v = 0; v < rows; ++v) adj.offsets[v + 1] = adj.offsets[v] + unique_count[v];
-  adj.neighbours.resize(adj.offsets.back());
-  tbb::parallel_for(tbb::blocked_range<uint32_t>(0, rows, 1 << 12), [&](const tbb::blocked_range<uint32_t>& r) {
-    for (uint32_t v = r.begin(); v != r.end(); ++v)
-      std::copy_n(raw.begin() + offsets[v], unique_count[v], adj.neighbours.begin() + adj.offsets[v]);
-  });
+  for (uint32_t v = 0; v < rows; ++v) {
+    adj.offsets[v + 1] = adj.offsets[v] + unique_count[v];
+    std::copy_n(raw.begin() + offsets[v], unique_count[v], raw.begin() + adj.offsets[v]);
+  }
+  raw.resize(adj.offsets.back());
+  adj.neighbours = std::move(raw);
   return adj;
 }
 
