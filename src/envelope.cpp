@@ -20,7 +20,7 @@ static float segment_distance(const glm::vec3& p, const glm::vec3& a, const glm:
 }
 
 WeightRows envelope_weights(const std::vector<glm::vec3>& positions, const std::vector<glm::vec3>& joints,
-                                    const std::vector<glm::vec3>& tails, float size, const EnvelopeOptions& options) {
+                            const std::vector<glm::vec3>& tails, float size, const EnvelopeOptions& options) {
   const uint32_t nv = uint32_t(positions.size());
   const uint32_t nj = uint32_t(joints.size());
   WeightRows w(size_t(nv) * nj);  // every element is written below

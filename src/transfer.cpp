@@ -53,9 +53,9 @@ std::vector<uint32_t> triangle_faces(const Maskle& m) {
 }  // namespace
 
 WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
-                                    const std::vector<glm::vec3>& mask_positions, const RayCaster& mask_rays,
-                                    const TriangleTree& mask_tree, float size, const TransferOptions& options,
-                                    TransferStats* stats_out) {
+                            const std::vector<glm::vec3>& mask_positions, const RayCaster& mask_rays,
+                            const TriangleTree& mask_tree, float size, const TransferOptions& options,
+                            TransferStats* stats_out) {
   const uint32_t nv = uint32_t(face.positions.size());
   const uint32_t nj = maskle.joint_count();
   WeightRows weights(size_t(nv) * nj);  // each row is first written (and touched) by the ray loop
@@ -216,7 +216,8 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
       for (size_t pi = r.begin(); pi != r.end(); ++pi) {
         const std::vector<int>& part = parts[size_t(largest_first[pi])];
         const int pm = int(part.size());
-        // The rows of a part all get `x` (normalised), or the root where it has no weight.
+        // Row li of the part gets the weights x(j), clamped at zero and normalised, or the root
+        // where they have no weight.
         auto finish = [&](int li, const auto& x) {
           float* row = &weights[size_t(unknown[part[li]]) * nj];
           double sum = 0.0;

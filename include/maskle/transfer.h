@@ -49,8 +49,8 @@ struct TransferStats {
 // Returns #V x #J weights for the face vertices (rows sum to 1; unmatched rows = root joint).
 // face: welded mesh with unit normals. mask_positions/mask_rays/mask_tree: the fitted mask.
 WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
-                                    const std::vector<glm::vec3>& mask_positions, const RayCaster& mask_rays,
-                                    const TriangleTree& mask_tree, float size, const TransferOptions& options,
-                                    TransferStats* stats = nullptr);
+                            const std::vector<glm::vec3>& mask_positions, const RayCaster& mask_rays,
+                            const TriangleTree& mask_tree, float size, const TransferOptions& options,
+                            TransferStats* stats = nullptr);
 
 }  // namespace maskle
