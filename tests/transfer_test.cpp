@@ -28,6 +28,18 @@ struct TransferRun {
   TransferStats stats;
 };
 
+// Options under which every vertex whose ray misses is left to the inpainting (the fallback
+// reaches almost nowhere, the inpainting everywhere).
+TransferOptions inpaint_what_rays_miss(float sphere_scale) {
+  TransferOptions o;
+  o.sphere_scale = sphere_scale;
+  o.closest_fallback = true;
+  o.fallback_distance = 1e-6f;
+  o.inpaint = true;
+  o.inpaint_distance = 5.0f;
+  return o;
+}
+
 TransferRun run(const TriMesh& face, const Maskle& m, TransferOptions o) {
   RayCaster rays(m.positions, m.triangles);
   TriangleTree tree(m.positions, m.triangles);
@@ -113,12 +125,7 @@ TEST(Transfer, InpaintsSeparatePartsIndependently) {
   const int nx = 20, ny = 10;
   const float x0 = -1.13f, x1 = 2.13f, step = (x1 - x0) / nx;
   TriMesh face = test::grid(nx, ny, x0, x1, 0.0f, 1.0f, 0.01f);  // columns 6..14 over the mask
-  TransferOptions o;
-  o.sphere_scale = 2.5f;
-  o.closest_fallback = true;
-  o.fallback_distance = 1e-6f;
-  o.inpaint = true;
-  o.inpaint_distance = 5.0f;
+  const TransferOptions o = inpaint_what_rays_miss(2.5f);
   WeightRows w1, w2;
   TransferRun r;
   {
@@ -160,13 +167,7 @@ TEST(Transfer, InpaintingBetweenDifferentBordersIsHarmonic) {
   Maskle m = test::maskle_from_mesh(mask, {"a", "b"}, weight, lm);
   const int nx = 14, ny = 10;  // x every 0.1 from -0.2: columns 5..9 (x 0.3..0.7) over the gap
   TriMesh face = test::grid(nx, ny, -0.2f, 1.2f, 0.0f, 1.0f, 0.01f);
-  TransferOptions o;
-  o.sphere_scale = 2.0f;
-  o.closest_fallback = true;
-  o.fallback_distance = 1e-6f;
-  o.inpaint = true;
-  o.inpaint_distance = 5.0f;
-  TransferRun r = run(face, m, o);
+  TransferRun r = run(face, m, inpaint_what_rays_miss(2.0f));
   EXPECT_EQ(r.stats.inpainted, uint32_t(5 * (ny + 1)));
   const Adjacency adj = vertex_adjacency(uint32_t(face.positions.size()), face.triangles);
   for (int j = 0; j <= ny; ++j)
