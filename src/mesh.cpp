@@ -154,8 +154,9 @@ Adjacency adjacency_rows(const std::vector<glm::uvec3>& triangles, uint32_t rows
     }
   });
   // The unique entries move down in place, row after row (a row never moves up): no second array
-  // to allocate and first touch (at 2M vertices 47 MB, 0.18 s of page faults on the benchmark
-  // machine). The neighbours keep raw's capacity, about twice their size.
+  // to allocate and first touch (47 MB at 2M vertices, where sorting and copying took 0.18 to
+  // 0.19 s, sorting and compacting 0.06 to 0.10 s). The neighbours keep raw's capacity, about
+  // twice their size.
   Adjacency adj;
   adj.offsets.assign(size_t(rows) + 1, 0);
   for (uint32_t v = 0; v < rows; ++v) {

@@ -162,7 +162,7 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
   std::vector<uint32_t> unknown;
   for (uint32_t v = 0; v < nv; ++v) {
     switch (state[v]) {
-      case State::outside: ++stats.unweighted; break;
+      case State::outside:
       case State::root: ++stats.unweighted; break;
       case State::hit: ++stats.ray_hits; break;
       case State::fallback: ++stats.fallback_hits; break;

@@ -33,6 +33,8 @@ struct UninitialisedAllocator : std::allocator<T> {
 };
 
 // Every producer (transfer_weights, envelope_weights, smooth_weights) writes all of its elements.
+// The allocator also serves other per-vertex arrays that one parallel or prefix pass writes in full
+// (the transfer's inpainting row map, the fit's weight-region index).
 using WeightRows = std::vector<float, UninitialisedAllocator<float>>;
 
 }  // namespace maskle
