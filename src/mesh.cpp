@@ -139,7 +139,13 @@ Adjacency adjacency_rows(const std::vector<glm::uvec3>& triangles, uint32_t rows
     offsets[v + 1] = offsets[v] + cursor[v].load(std::memory_order_relaxed);
     cursor[v].store(offsets[v], std::memory_order_relaxed);
   }
-  std::vector<uint32_t> raw(offsets.back());
+  // Allocated without zero-filling and first touched in row order, in parallel: the fill below
+  // scatters over the whole array from every thread (a row's triangles are anywhere), and its
+  // pages are better mapped here, each thread a range of its own.
+  std::vector<uint32_t, UninitialisedAllocator<uint32_t>> raw(offsets.back());
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, raw.size(), 1 << 16), [&](const tbb::blocked_range<size_t>& r) {
+    std::fill(raw.begin() + r.begin(), raw.begin() + r.end(), 0u);
+  });
   for_corners([&](uint32_t row, uint32_t v, uint32_t a, uint32_t b) {
     uint32_t at = cursor[row].fetch_add((a != v) + (b != v), std::memory_order_relaxed);
     if (a != v) raw[at++] = a;

@@ -5,6 +5,8 @@
 
 #include <glm/vec3.hpp>
 
+#include "maskle/weight_rows.h"
+
 namespace maskle {
 
 struct TriMesh {
@@ -32,8 +34,8 @@ TriMesh welded_mesh(const TriMesh& mesh, const Weld& weld);
 // Vertex adjacency in compressed rows: neighbours of v are
 // neighbours[offsets[v] .. offsets[v+1]), sorted ascending, no duplicates, no v itself.
 struct Adjacency {
-  std::vector<uint32_t> offsets;     // #V + 1
-  std::vector<uint32_t> neighbours;  // sum of degrees
+  std::vector<uint32_t> offsets;                                       // #V + 1
+  std::vector<uint32_t, UninitialisedAllocator<uint32_t>> neighbours;  // sum of degrees
   uint32_t degree(uint32_t v) const { return offsets[v + 1] - offsets[v]; }
 };
 Adjacency vertex_adjacency(uint32_t vertex_count, const std::vector<glm::uvec3>& triangles);
