@@ -53,8 +53,6 @@ add_library(maskle_core STATIC
   src/fit.cpp
   src/compare.cpp
   src/bake.cpp
-  src/batch.cpp
-  src/preview.cpp
 )
 add_library(maskle::core ALIAS maskle_core)
 target_compile_features(maskle_core PUBLIC cxx_std_17)
@@ -69,6 +67,37 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(maskle_core PRIVATE -Wall -Wextra -Wno-deprecated-copy -Wno-unused-parameter)
 endif()
 
+# ---- the tools' libraries ---------------------------------------------------------------------
+# Batch mode and the preview renderer are tools over the pipeline, not stages of it: each is its own
+# static library beside the CLI (as draco keeps tools/*_lib), so maskle_core holds only the pipeline
+# and its adapters. Two libraries rather than one maskle_tools: they share no code and need different
+# dependencies (batch: nlohmann-json; preview: TBB and stb, Embree through the core's RayCaster), so
+# a test or tool links only the one it uses. Public headers: include/maskle/batch.h, preview.h.
+add_library(maskle_batch STATIC
+  src/batch/manifest.cpp
+  src/batch/run.cpp
+  src/batch/summary.cpp
+)
+add_library(maskle::batch ALIAS maskle_batch)
+target_link_libraries(maskle_batch PUBLIC maskle::core PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(maskle_batch PRIVATE MASKLE_VERSION="${PROJECT_VERSION}")
+
+add_library(maskle_preview STATIC
+  src/preview/raster.cpp
+  src/preview/render.cpp
+  src/preview/pose.cpp
+  src/preview/sheet.cpp
+)
+add_library(maskle::preview ALIAS maskle_preview)
+target_link_libraries(maskle_preview PUBLIC maskle::core PRIVATE TBB::tbb)
+
+foreach(tool_lib maskle_batch maskle_preview)
+  set_target_properties(${tool_lib} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(${tool_lib} PRIVATE -Wall -Wextra -Wno-deprecated-copy -Wno-unused-parameter)
+  endif()
+endforeach()
+
 # ---- the command-line tool --------------------------------------------------------------------
 add_executable(maskle
   src/cli/main.cpp
@@ -78,7 +107,8 @@ add_executable(maskle
   src/cli/cmd_batch.cpp
   src/cli/cmd_preview.cpp
 )
-target_link_libraries(maskle PRIVATE maskle::core CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(maskle PRIVATE maskle::batch maskle::preview maskle::core CLI11::CLI11
+                      nlohmann_json::nlohmann_json)
 target_compile_definitions(maskle PRIVATE MASKLE_VERSION="${PROJECT_VERSION}"
   MASKLE_SOURCE_MASKLES="${CMAKE_CURRENT_SOURCE_DIR}/maskles")
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

@@ -23,8 +23,8 @@ add_executable(maskle_tests
 # Draco's and meshoptimizer's encoders make the compressed inputs of gltf_io_test.cpp. TinyGLTF
 # before draco: Debian's libdraco.so also exports tinygltf symbols (its own, older copy), and the
 # library first in the link line provides them to the whole process (see CMakeLists.txt).
-target_link_libraries(maskle_tests PRIVATE maskle::core GTest::gtest GTest::gtest_main
-                      TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer)
+target_link_libraries(maskle_tests PRIVATE maskle::batch maskle::preview maskle::core GTest::gtest
+                      GTest::gtest_main TinyGLTF::TinyGLTF draco::draco meshoptimizer::meshoptimizer)
 target_include_directories(maskle_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(maskle_tests PRIVATE
   MASKLE_TEST_DATA="${PROJECT_SOURCE_DIR}"

@@ -60,20 +60,20 @@ TEST(BatchManifestJson, ParsesEntriesAndResolvesRelativePaths) {
        "gold": "b/gold.glb"},
       {"name": "c", "face": "c.glb", "markers": "c.json", "maskle": null, "gold": null, "output": "c_out.glb"}]})",
                                          "dir/m.json", "dir");
-  EXPECT_EQ(m.path, "dir/m.json");
-  ASSERT_EQ(m.entries.size(), 3u);
-  EXPECT_EQ(m.entries[0].name, "a");
+  EXPECT_EQ(m.path, "dir/m.json") << "the manifest path is kept";
+  ASSERT_EQ(m.entries.size(), 3u) << "one entry per character";
+  EXPECT_EQ(m.entries[0].name, "a") << "the first entry's name";
   EXPECT_EQ(m.entries[0].face, "dir/a/face.glb") << "relative to the manifest's directory";
-  EXPECT_EQ(m.entries[0].markers, "dir/a/m.json");
-  EXPECT_EQ(m.entries[0].output, "dir/out/a.glb");
+  EXPECT_EQ(m.entries[0].markers, "dir/a/m.json") << "markers resolved against the manifest's directory";
+  EXPECT_EQ(m.entries[0].output, "dir/out/a.glb") << "output resolved against the manifest's directory";
   EXPECT_EQ(m.entries[0].maskle, "") << "absent: the default Maskle";
   EXPECT_EQ(m.entries[0].gold, "") << "absent: not scored";
   EXPECT_EQ(m.entries[1].face, "/abs/face.glb") << "absolute paths are kept";
-  EXPECT_EQ(m.entries[1].maskle, "dir/rigs/x.glb");
-  EXPECT_EQ(m.entries[1].output, "/o/b.gltf");
-  EXPECT_EQ(m.entries[1].gold, "dir/b/gold.glb");
+  EXPECT_EQ(m.entries[1].maskle, "dir/rigs/x.glb") << "a named Maskle is resolved against the manifest's directory";
+  EXPECT_EQ(m.entries[1].output, "/o/b.gltf") << "an absolute output is kept";
+  EXPECT_EQ(m.entries[1].gold, "dir/b/gold.glb") << "gold resolved against the manifest's directory";
   EXPECT_EQ(m.entries[2].maskle, "") << "null optional fields are absent";
-  EXPECT_EQ(m.entries[2].gold, "");
+  EXPECT_EQ(m.entries[2].gold, "") << "a null gold is absent";
 
   const Manifest keep = parse_manifest_json(R"({"characters": [{"name": "a", "face": "f.glb", "markers": "m.json",
       "output": "o.glb"}]})", "m.json", "");
@@ -131,20 +131,20 @@ TEST(BatchManifestCsv, ColumnsInAnyOrderQuotesAndOptionalCells) {
   const Manifest m = parse_manifest_csv(text, "d/m.csv", "d");
   ASSERT_EQ(m.entries.size(), 3u) << "trailing blank lines are not rows";
   EXPECT_EQ(m.entries[0].name, "a") << "the byte order mark is not part of the first column";
-  EXPECT_EQ(m.entries[0].face, "d/a.glb");
-  EXPECT_EQ(m.entries[0].output, "d/out/a.glb");
+  EXPECT_EQ(m.entries[0].face, "d/a.glb") << "face resolved against the manifest's directory";
+  EXPECT_EQ(m.entries[0].output, "d/out/a.glb") << "output resolved against the manifest's directory";
   EXPECT_EQ(m.entries[0].gold, "") << "empty cells are absent optional values";
-  EXPECT_EQ(m.entries[0].maskle, "");
+  EXPECT_EQ(m.entries[0].maskle, "") << "an empty maskle cell is the default Maskle";
   EXPECT_EQ(m.entries[1].name, "b \"quoted\"") << "doubled quotes inside quotes";
   EXPECT_EQ(m.entries[1].output, "d/out/b, the second.glb") << "a comma inside quotes";
-  EXPECT_EQ(m.entries[1].face, "/abs/b.glb");
-  EXPECT_EQ(m.entries[1].gold, "d/b_gold.glb");
-  EXPECT_EQ(m.entries[1].maskle, "d/rig.glb");
+  EXPECT_EQ(m.entries[1].face, "/abs/b.glb") << "an absolute face is kept";
+  EXPECT_EQ(m.entries[1].gold, "d/b_gold.glb") << "gold resolved against the manifest's directory";
+  EXPECT_EQ(m.entries[1].maskle, "d/rig.glb") << "a named Maskle is resolved against the manifest's directory";
   EXPECT_EQ(m.entries[2].output, "d/out/c\n.glb") << "a newline inside quotes";
 
   const Manifest minimal = parse_manifest_csv("name,face,markers,output\nx,f.glb,m.json,o.glb", "m.csv", "");
   ASSERT_EQ(minimal.entries.size(), 1u) << "the optional columns may be left out; no final newline needed";
-  EXPECT_EQ(minimal.entries[0].face, "f.glb");
+  EXPECT_EQ(minimal.entries[0].face, "f.glb") << "no base directory keeps the path";
 }
 
 TEST(BatchManifestCsv, ErrorsNameTheLineAndTheColumn) {
@@ -177,15 +177,15 @@ TEST(BatchManifest, LoadPicksTheFormatByExtensionAndResolvesAgainstItsDirectory)
   write_text(d + "/sub/m.csv", "name,face,markers,output\nx,f.glb,m.json,o.glb\n");
   write_text(d + "/sub/m.json", R"({"characters": [{"name": "y", "face": "f.glb", "markers": "m.json", "output": "o.glb"}]})");
   const Manifest csv = load_manifest(d + "/sub/m.csv");
-  ASSERT_EQ(csv.entries.size(), 1u);
-  EXPECT_EQ(csv.entries[0].name, "x");
-  EXPECT_EQ(csv.entries[0].face, d + "/sub/f.glb");
+  ASSERT_EQ(csv.entries.size(), 1u) << "the CSV manifest has one entry";
+  EXPECT_EQ(csv.entries[0].name, "x") << "the CSV entry's name";
+  EXPECT_EQ(csv.entries[0].face, d + "/sub/f.glb") << "the CSV face resolved against the manifest's own directory";
   const Manifest js = load_manifest(d + "/sub/m.json");
-  ASSERT_EQ(js.entries.size(), 1u);
-  EXPECT_EQ(js.entries[0].output, d + "/sub/o.glb");
+  ASSERT_EQ(js.entries.size(), 1u) << "the JSON manifest has one entry";
+  EXPECT_EQ(js.entries[0].output, d + "/sub/o.glb") << "the JSON output resolved against the manifest's own directory";
   const Error missing = error_of([&] { load_manifest(d + "/nope.json"); });
-  EXPECT_EQ(missing.code(), ExitCode::input);
-  EXPECT_EQ(missing.file(), d + "/nope.json");
+  EXPECT_EQ(missing.code(), ExitCode::input) << "a missing manifest is an input error";
+  EXPECT_EQ(missing.file(), d + "/nope.json") << "the error names the missing manifest";
   write_text(d + "/sub/wrong.csv", R"({"characters": []})");
   EXPECT_EQ(error_of([&] { load_manifest(d + "/sub/wrong.csv"); }).field(), "line 1") << ".csv is read as CSV";
 }
@@ -215,16 +215,17 @@ TEST(BatchShard, ShardsAreDisjointAndCoverTheManifest) {
     }
   }
   EXPECT_EQ(shard_indices(5, Shard{1, 1}), (std::vector<size_t>{0, 1, 2, 3, 4})) << "1/1 is the whole manifest";
-  EXPECT_EQ(shard_indices(7, Shard{2, 3}), (std::vector<size_t>{1, 4}));
+  EXPECT_EQ(shard_indices(7, Shard{2, 3}), (std::vector<size_t>{1, 4}))
+      << "shard 2/3 of 7: every third entry from the second";
   EXPECT_TRUE(shard_indices(2, Shard{3, 4}).empty()) << "more shards than entries: some are empty";
 }
 
 TEST(BatchShard, ParseShard) {
   const Shard a = parse_shard("3/4");
-  EXPECT_EQ(a.index, 3);
-  EXPECT_EQ(a.count, 4);
-  EXPECT_EQ(parse_shard("1/1").count, 1);
-  EXPECT_EQ(parse_shard("100/100").index, 100);
+  EXPECT_EQ(a.index, 3) << "the shard index";
+  EXPECT_EQ(a.count, 4) << "the shard count";
+  EXPECT_EQ(parse_shard("1/1").count, 1) << "1/1 parses";
+  EXPECT_EQ(parse_shard("100/100").index, 100) << "large i/N parse";
   for (const char* bad : {"", "1", "0/3", "4/3", "1/0", "-1/2", "a/b", "1/2x", "1/2/3", "1//2", "/2", "2/"}) {
     const Error e = error_of([&] { parse_shard(bad); });
     EXPECT_EQ(e.code(), ExitCode::usage) << "'" << bad << "'";
@@ -244,7 +245,7 @@ TEST(BatchSkipExisting, OutputUpToDateOnlyWhenNewerThanEveryInput) {
   set_age(in1, 100);
   set_age(in2, 50);
   set_age(out, 10);
-  EXPECT_TRUE(output_up_to_date(out, {in1, in2}));
+  EXPECT_TRUE(output_up_to_date(out, {in1, in2})) << "an output newer than every input is up to date";
   EXPECT_TRUE(output_up_to_date(out, {in1, "", in2})) << "empty inputs (no gold) are ignored";
   set_age(in2, 5);
   EXPECT_FALSE(output_up_to_date(out, {in1, in2})) << "an input changed after the output";
@@ -265,17 +266,17 @@ TEST(BatchExitCode, FailedBeatsGateBeatsOk) {
   BatchItem skipped;
   skipped.status = BatchStatus::skipped;
   s.items = {ok, skipped};
-  EXPECT_EQ(batch_exit_code(s), 0);
+  EXPECT_EQ(batch_exit_code(s), 0) << "ok and skipped characters give exit 0";
   s.items[1].gate_exceeded = true;
   EXPECT_EQ(batch_exit_code(s), int(ExitCode::gate)) << "a skipped character is still gated";
   BatchItem failed;
   failed.status = BatchStatus::failed;
   s.items.push_back(failed);
-  EXPECT_EQ(batch_exit_code(s), int(ExitCode::batch));
+  EXPECT_EQ(batch_exit_code(s), int(ExitCode::batch)) << "a failed character gives the batch exit code, over the gate";
   s.items = {ok};
   s.missing = {3};
   EXPECT_EQ(batch_exit_code(s), int(ExitCode::batch)) << "a merged summary with entries no shard ran";
-  EXPECT_NE(int(ExitCode::batch), int(ExitCode::usage));
+  EXPECT_NE(int(ExitCode::batch), int(ExitCode::usage)) << "the batch exit code is distinct from the usage one";
 }
 
 // ---- the summary JSON ------------------------------------------------------------------------------
@@ -324,14 +325,14 @@ TEST(BatchSummaryJson, RoundTripsEveryField) {
   const BatchSummary s = sample_summary();
   const std::string text = summary_to_json(s);
   const BatchSummary r = parse_summary(text, "s.json");
-  EXPECT_EQ(r.manifest, s.manifest);
-  EXPECT_EQ(r.manifest_entries, s.manifest_entries);
-  EXPECT_EQ(r.shard, s.shard);
-  EXPECT_EQ(r.method, s.method);
-  EXPECT_EQ(r.jobs, s.jobs);
-  EXPECT_DOUBLE_EQ(r.max_mean, s.max_mean);
-  EXPECT_DOUBLE_EQ(r.wall_seconds, s.wall_seconds);
-  ASSERT_EQ(r.items.size(), s.items.size());
+  EXPECT_EQ(r.manifest, s.manifest) << "manifest survives the round trip";
+  EXPECT_EQ(r.manifest_entries, s.manifest_entries) << "manifest_entries survives the round trip";
+  EXPECT_EQ(r.shard, s.shard) << "shard survives the round trip";
+  EXPECT_EQ(r.method, s.method) << "method survives the round trip";
+  EXPECT_EQ(r.jobs, s.jobs) << "jobs survives the round trip";
+  EXPECT_DOUBLE_EQ(r.max_mean, s.max_mean) << "max_mean survives the round trip";
+  EXPECT_DOUBLE_EQ(r.wall_seconds, s.wall_seconds) << "wall_seconds survives the round trip";
+  ASSERT_EQ(r.items.size(), s.items.size()) << "every item survives the round trip";
   for (size_t k = 0; k < s.items.size(); ++k) {
     const BatchItem &x = s.items[k], &y = r.items[k];
     EXPECT_EQ(y.index, x.index) << k;
@@ -365,38 +366,41 @@ TEST(BatchSummaryJson, RoundTripsEveryField) {
 
 TEST(BatchSummaryJson, CarriesTotalsAndTheExitCode) {
   const nlohmann::json doc = nlohmann::json::parse(summary_to_json(sample_summary()));
-  EXPECT_EQ(doc["totals"]["characters"], 3);
-  EXPECT_EQ(doc["totals"]["ok"], 1);
-  EXPECT_EQ(doc["totals"]["failed"], 1);
-  EXPECT_EQ(doc["totals"]["skipped"], 1);
-  EXPECT_EQ(doc["totals"]["gate_exceeded"], 1);
-  EXPECT_EQ(doc["exit_code"], int(ExitCode::batch));
-  EXPECT_EQ(doc["characters"][0]["status"], "ok");
-  EXPECT_EQ(doc["characters"][0]["score"]["case_mean"], 3.125);
+  EXPECT_EQ(doc["totals"]["characters"], 3) << "totals count every character";
+  EXPECT_EQ(doc["totals"]["ok"], 1) << "totals count the ok characters";
+  EXPECT_EQ(doc["totals"]["failed"], 1) << "totals count the failed characters";
+  EXPECT_EQ(doc["totals"]["skipped"], 1) << "totals count the skipped characters";
+  EXPECT_EQ(doc["totals"]["gate_exceeded"], 1) << "totals count the gated characters";
+  EXPECT_EQ(doc["exit_code"], int(ExitCode::batch)) << "the summary carries the batch exit code";
+  EXPECT_EQ(doc["characters"][0]["status"], "ok") << "a character's status as text";
+  EXPECT_EQ(doc["characters"][0]["score"]["case_mean"], 3.125) << "a scored character's facial mean";
   EXPECT_TRUE(doc["characters"][1]["score"].is_null()) << "unscored";
   EXPECT_TRUE(doc["characters"][1]["gold"].is_null()) << "no gold";
-  EXPECT_EQ(doc["characters"][2]["status"], "skipped");
+  EXPECT_EQ(doc["characters"][2]["status"], "skipped") << "a skipped character's status as text";
 }
 
 TEST(BatchSummaryJson, ParseErrorsNameTheField) {
   const Error syntax = error_of([] { parse_summary("{", "s.json"); });
-  EXPECT_EQ(syntax.code(), ExitCode::input);
-  EXPECT_EQ(syntax.file(), "s.json");
+  EXPECT_EQ(syntax.code(), ExitCode::input) << "invalid JSON is an input error";
+  EXPECT_EQ(syntax.file(), "s.json") << "the error names the summary file";
   nlohmann::json doc = nlohmann::json::parse(summary_to_json(sample_summary()));
   nlohmann::json no_shard = doc;
   no_shard.erase("shard");
-  EXPECT_EQ(error_of([&] { parse_summary(no_shard.dump(), "s.json"); }).field(), "shard");
+  EXPECT_EQ(error_of([&] { parse_summary(no_shard.dump(), "s.json"); }).field(), "shard")
+      << "a missing top-level field is named";
   nlohmann::json bad_status = doc;
   bad_status["characters"][1]["status"] = "exploded";
-  EXPECT_EQ(error_of([&] { parse_summary(bad_status.dump(), "s.json"); }).field(), "characters[1].status");
+  EXPECT_EQ(error_of([&] { parse_summary(bad_status.dump(), "s.json"); }).field(), "characters[1].status")
+      << "an unknown status is named with its character";
   nlohmann::json bad_type = doc;
   bad_type["characters"][2]["index"] = "seven";
   const Error t = error_of([&] { parse_summary(bad_type.dump(), "s.json"); });
-  EXPECT_EQ(t.field(), "characters[2].index");
-  EXPECT_EQ(t.code(), ExitCode::input);
+  EXPECT_EQ(t.field(), "characters[2].index") << "a wrong type is named with its character";
+  EXPECT_EQ(t.code(), ExitCode::input) << "a wrong type is an input error";
   nlohmann::json no_score_field = doc;
   no_score_field["characters"][0]["score"].erase("rest");
-  EXPECT_EQ(error_of([&] { parse_summary(no_score_field.dump(), "s.json"); }).field(), "characters[0].score.rest");
+  EXPECT_EQ(error_of([&] { parse_summary(no_score_field.dump(), "s.json"); }).field(), "characters[0].score.rest")
+      << "a missing score field is named with its path";
 }
 
 // ---- merging shard summaries -----------------------------------------------------------------------
@@ -423,59 +427,64 @@ TEST(BatchMerge, MergesShardsIntoManifestOrder) {
   const std::vector<BatchSummary> parts = {shard_summary(3, 3, n, 4.0), shard_summary(1, 3, n, 9.0),
                                            shard_summary(2, 3, n, 6.0)};
   const BatchSummary m = merge_summaries(parts, {"s3.json", "s1.json", "s2.json"});
-  EXPECT_EQ(m.shard, "merged");
-  EXPECT_EQ(m.manifest, "m.json");
-  EXPECT_EQ(m.manifest_entries, n);
+  EXPECT_EQ(m.shard, "merged") << "the merged summary's shard";
+  EXPECT_EQ(m.manifest, "m.json") << "the manifest of the shards";
+  EXPECT_EQ(m.manifest_entries, n) << "the manifest's entry count";
   EXPECT_DOUBLE_EQ(m.wall_seconds, 9.0) << "the longest shard";
-  ASSERT_EQ(m.items.size(), n);
+  ASSERT_EQ(m.items.size(), n) << "every entry of the manifest is merged";
   for (size_t k = 0; k < n; ++k) {
-    EXPECT_EQ(m.items[k].index, k);
-    EXPECT_EQ(m.items[k].entry.name, "c" + std::to_string(k));
+    EXPECT_EQ(m.items[k].index, k) << "items in manifest index order";
+    EXPECT_EQ(m.items[k].entry.name, "c" + std::to_string(k)) << "each item is its own entry";
   }
-  EXPECT_TRUE(m.missing.empty());
+  EXPECT_TRUE(m.missing.empty()) << "no entry is missing when every shard reported";
   EXPECT_EQ(batch_exit_code(m), int(ExitCode::batch)) << "entry 4 failed in shard 2";
   const BatchSummary again = parse_summary(summary_to_json(m), "merged.json");
   EXPECT_EQ(again.shard, "merged") << "a merged summary reads back";
-  EXPECT_EQ(again.items.size(), n);
+  EXPECT_EQ(again.items.size(), n) << "every item reads back";
 }
 
 TEST(BatchMerge, ReportsMissingEntries) {
   const BatchSummary m = merge_summaries({shard_summary(1, 3, 10, 1.0), shard_summary(3, 3, 10, 1.0)}, {"a", "b"});
   EXPECT_EQ(m.missing, (std::vector<size_t>{1, 4, 7})) << "shard 2/3 never reported";
-  EXPECT_EQ(m.items.size(), 7u);
-  EXPECT_EQ(batch_exit_code(m), int(ExitCode::batch));
+  EXPECT_EQ(m.items.size(), 7u) << "the items of the two shards that reported";
+  EXPECT_EQ(batch_exit_code(m), int(ExitCode::batch)) << "missing entries give the batch exit code";
   const nlohmann::json doc = nlohmann::json::parse(summary_to_json(m));
-  EXPECT_EQ(doc["totals"]["missing"], 3);
-  EXPECT_EQ(doc["missing"], nlohmann::json::parse("[1, 4, 7]"));
+  EXPECT_EQ(doc["totals"]["missing"], 3) << "totals count the missing entries";
+  EXPECT_EQ(doc["missing"], nlohmann::json::parse("[1, 4, 7]")) << "the summary lists the missing indices";
 }
 
 TEST(BatchMerge, RejectsDuplicatesAndOtherManifests) {
   const BatchSummary s1 = shard_summary(1, 2, 6, 1.0), s2 = shard_summary(2, 2, 6, 1.0);
   const Error dup = error_of([&] { merge_summaries({s1, s2, s1}, {"a.json", "b.json", "c.json"}); });
-  EXPECT_EQ(dup.code(), ExitCode::input);
+  EXPECT_EQ(dup.code(), ExitCode::input) << "a repeated entry is an input error";
   EXPECT_EQ(dup.file(), "c.json") << "the summary that repeats an entry";
   EXPECT_NE(dup.message().find("a.json"), std::string::npos) << "names where it was first: " << dup.message();
 
   const BatchSummary overlap = shard_summary(1, 3, 6, 1.0);  // entries 0 and 3: 0 is also in 1/2
-  EXPECT_EQ(error_of([&] { merge_summaries({s1, overlap}, {"a.json", "b.json"}); }).file(), "b.json");
+  EXPECT_EQ(error_of([&] { merge_summaries({s1, overlap}, {"a.json", "b.json"}); }).file(), "b.json")
+      << "an overlapping shard is named";
 
   BatchSummary other = s2;
   other.manifest = "other.json";
   const Error m = error_of([&] { merge_summaries({s1, other}, {"a.json", "b.json"}); });
-  EXPECT_EQ(m.file(), "b.json");
-  EXPECT_EQ(m.field(), "manifest");
+  EXPECT_EQ(m.file(), "b.json") << "the summary of another manifest is named";
+  EXPECT_EQ(m.field(), "manifest") << "another manifest is reported on the manifest field";
   BatchSummary longer = s2;
   longer.manifest_entries = 7;
-  EXPECT_EQ(error_of([&] { merge_summaries({s1, longer}, {"a.json", "b.json"}); }).field(), "manifest");
+  EXPECT_EQ(error_of([&] { merge_summaries({s1, longer}, {"a.json", "b.json"}); }).field(), "manifest")
+      << "another entry count is another manifest";
   BatchSummary gated = s2;
   gated.max_mean = 1.0;
-  EXPECT_EQ(error_of([&] { merge_summaries({s1, gated}, {"a.json", "b.json"}); }).field(), "max_mean");
+  EXPECT_EQ(error_of([&] { merge_summaries({s1, gated}, {"a.json", "b.json"}); }).field(), "max_mean")
+      << "another --max-mean is rejected";
   BatchSummary paper = s2;
   paper.method = "paper";
-  EXPECT_EQ(error_of([&] { merge_summaries({s1, paper}, {"a.json", "b.json"}); }).field(), "method");
+  EXPECT_EQ(error_of([&] { merge_summaries({s1, paper}, {"a.json", "b.json"}); }).field(), "method")
+      << "another --method is rejected";
   BatchSummary outside = s2;
   outside.items.push_back(item(9, "ghost", BatchStatus::ok));
-  EXPECT_EQ(error_of([&] { merge_summaries({s1, outside}, {"a.json", "b.json"}); }).field(), "characters");
+  EXPECT_EQ(error_of([&] { merge_summaries({s1, outside}, {"a.json", "b.json"}); }).field(), "characters")
+      << "an index outside the manifest is rejected";
 }
 
 // ---- the runner, on failures that need no fit ------------------------------------------------------
@@ -511,25 +520,25 @@ TEST(BatchRun, EveryCharacterGetsAStatusAndNoFailureStopsTheOthers) {
   };
   const BatchSummary s = run_batch(m, o);
   EXPECT_EQ(default_calls, 1) << "the default Maskle is resolved once";
-  ASSERT_EQ(s.items.size(), 5u);
+  ASSERT_EQ(s.items.size(), 5u) << "one item per entry";
   for (size_t k = 0; k < 5; ++k) EXPECT_EQ(s.items[k].index, k) << "items in manifest order";
-  EXPECT_EQ(s.items[0].status, BatchStatus::failed);
-  EXPECT_EQ(s.items[0].exit_code, int(ExitCode::input));
+  EXPECT_EQ(s.items[0].status, BatchStatus::failed) << "a missing face fails";
+  EXPECT_EQ(s.items[0].exit_code, int(ExitCode::input)) << "a missing face is an input error";
   EXPECT_NE(s.items[0].reason.find("missing.glb"), std::string::npos) << s.items[0].reason;
   EXPECT_EQ(s.items[0].entry.maskle, std::string(MASKLE_TEST_DATA) + "/maskles/default.glb") << "the Maskle used";
-  EXPECT_EQ(s.items[1].status, BatchStatus::failed);
-  EXPECT_EQ(s.items[1].exit_code, int(ExitCode::input));
+  EXPECT_EQ(s.items[1].status, BatchStatus::failed) << "an unreadable Maskle fails";
+  EXPECT_EQ(s.items[1].exit_code, int(ExitCode::input)) << "an unreadable Maskle is an input error";
   EXPECT_NE(s.items[1].reason.find("not_a_maskle.glb"), std::string::npos) << s.items[1].reason;
   EXPECT_EQ(s.items[2].reason, s.items[1].reason) << "one Maskle, loaded once, one reason";
   EXPECT_EQ(s.items[3].status, BatchStatus::skipped) << "up to date: not even its Maskle is needed";
-  EXPECT_EQ(s.items[4].status, BatchStatus::failed);
+  EXPECT_EQ(s.items[4].status, BatchStatus::failed) << "missing markers fail";
   EXPECT_NE(s.items[4].reason.find("missing.json"), std::string::npos) << s.items[4].reason;
   for (const BatchItem& i : s.items) EXPECT_EQ(i.reason.find('\n'), std::string::npos) << "one line: " << i.reason;
   EXPECT_EQ(done_counts, (std::vector<size_t>{1, 2, 3, 4, 5})) << "progress is serialised";
-  EXPECT_EQ(last_failed, 4u);
-  EXPECT_EQ(s.jobs, 3);
-  EXPECT_EQ(s.shard, "1/1");
-  EXPECT_EQ(batch_exit_code(s), int(ExitCode::batch));
+  EXPECT_EQ(last_failed, 4u) << "four of the five characters failed";
+  EXPECT_EQ(s.jobs, 3) << "the summary records the jobs";
+  EXPECT_EQ(s.shard, "1/1") << "no --shard is shard 1/1";
+  EXPECT_EQ(batch_exit_code(s), int(ExitCode::batch)) << "any failure gives the batch exit code";
   for (const char* out : {"/o1.glb", "/o2.glb", "/o3.glb", "/o5.glb"}) EXPECT_FALSE(fs::exists(d + out)) << out;
   EXPECT_EQ(read_file(d + "/existing.glb"), "rigged earlier") << "a skipped output is not touched";
 }
@@ -546,18 +555,18 @@ TEST(BatchRun, ShardRunsOnlyItsEntriesAndCancelStopsNewOnes) {
   o.jobs = 1;
   o.shard = Shard{2, 3};
   const BatchSummary s = run_batch(m, o);
-  ASSERT_EQ(s.items.size(), 2u);
-  EXPECT_EQ(s.items[0].index, 1u);
-  EXPECT_EQ(s.items[1].index, 4u);
-  EXPECT_EQ(s.shard, "2/3");
-  EXPECT_EQ(s.manifest_entries, 7u);
+  ASSERT_EQ(s.items.size(), 2u) << "shard 2/3 of 7 entries has two";
+  EXPECT_EQ(s.items[0].index, 1u) << "shard 2/3's first entry is index 1";
+  EXPECT_EQ(s.items[1].index, 4u) << "shard 2/3's second entry is index 4";
+  EXPECT_EQ(s.shard, "2/3") << "the summary records the shard";
+  EXPECT_EQ(s.manifest_entries, 7u) << "the summary records the whole manifest's size";
 
   std::atomic<bool> cancel{false};
   o.shard = Shard{};
   o.cancel = &cancel;
   o.on_finished = [&](const BatchItem&, size_t, size_t, size_t) { cancel = true; };
   const BatchSummary c = run_batch(m, o);
-  ASSERT_EQ(c.items.size(), 7u);
+  ASSERT_EQ(c.items.size(), 7u) << "every entry is recorded, run or not";
   EXPECT_EQ(c.items[0].exit_code, int(ExitCode::input)) << "the first ran (and failed on its missing Maskle)";
   for (size_t k = 1; k < 7; ++k) {
     EXPECT_EQ(c.items[k].status, BatchStatus::failed) << k;

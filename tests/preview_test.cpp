@@ -1,4 +1,4 @@
-// Tests of the preview renderer (src/preview.cpp) on small faces made in code.
+// Tests of the preview renderer (src/preview/) on small faces made in code.
 #include "maskle/preview.h"
 
 #include <algorithm>
@@ -85,8 +85,8 @@ TEST(Preview, HeatmapColoursMapWeights) {
   f.max = {1.5f, 1.5f, 0};
   f.scene_diagonal = 3.0f;
   const Image img = render_field(s.mesh, field, f, PreviewView::front, 64, 64, Colormap::viridis);
-  ASSERT_EQ(img.width, 64);
-  ASSERT_EQ(img.height, 64);
+  ASSERT_EQ(img.width, 64) << "the view's width";
+  ASSERT_EQ(img.height, 64) << "the view's height";
   auto close_to = [](glm::u8vec3 px, glm::u8vec3 ref) {
     // px = ref * k for one shading factor k in (0.4, 1]: compare directions of the colours.
     const glm::vec3 a(px), b(ref);
@@ -138,8 +138,8 @@ TEST(Preview, PosesMoveTheBonesVertices) {
     if (p.y > 0.5f) EXPECT_GT(brows[v].y, p.y) << "brows raised, vertex " << v;
     if (p.y < 0.5f) EXPECT_EQ(brows[v], p) << "brows raised moves only the brows, vertex " << v;
   }
-  EXPECT_GT(lower, 10u);
-  EXPECT_GT(upper, 10u);
+  EXPECT_GT(lower, 10u) << "the grid has lower-face vertices to check";
+  EXPECT_GT(upper, 10u) << "the grid has upper-lip vertices to check";
   // lower_lip is a child of the jaw: opening the jaw carries the lower lip's vertices along; in a
   // flat rig (lower_lip under the root, as maskle writes) the jaw-open pose drives the lower lip too.
   for (int lip_parent : {7, 0}) {
@@ -156,7 +156,7 @@ TEST(Preview, PosesMoveTheBonesVertices) {
             << "the lower lip follows the jaw (lower_lip parent " << lip_parent << "), vertex " << v;
         ++checked;
       }
-    EXPECT_GT(checked, 10u);
+    EXPECT_GT(checked, 10u) << "the grid has lower-lip vertices to check";
   }
 }
 
@@ -181,7 +181,7 @@ TEST(Preview, SheetIsDeterministicAndThreadIndependent) {
     c = encode_png(render_preview_image(result, &gold, &mask, o));
   }
   EXPECT_EQ(a, c) << "one thread gives the same bytes as all";
-  ASSERT_GT(a.size(), 8u);
+  ASSERT_GT(a.size(), 8u) << "the PNG has at least its signature";
   EXPECT_EQ(a.substr(1, 3), "PNG") << "PNG signature";
 
   const Image plain = render_preview_image(result, nullptr, nullptr, o);
@@ -205,8 +205,8 @@ TEST(Preview, PngRoundTrips) {
   unsigned char* data = stbi_load_from_memory(reinterpret_cast<const unsigned char*>(png.data()), int(png.size()), &w,
                                               &h, &n, 3);
   ASSERT_NE(data, nullptr) << "stb_image decodes what we wrote";
-  EXPECT_EQ(w, 7);
-  EXPECT_EQ(h, 5);
+  EXPECT_EQ(w, 7) << "the decoded width";
+  EXPECT_EQ(h, 5) << "the decoded height";
   EXPECT_TRUE(std::equal(img.rgb.begin(), img.rgb.end(), data)) << "the pixels survive the round trip";
   stbi_image_free(data);
 }
@@ -222,9 +222,9 @@ TEST(Preview, ErrorPaths) {
     render_preview_image(result, &other, nullptr, o);
     ADD_FAILURE() << "a gold with other vertices must throw";
   } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ExitCode::input);
-    EXPECT_EQ(e.file(), "gold.glb");
-    EXPECT_EQ(e.field(), "vertices");
+    EXPECT_EQ(e.code(), ExitCode::input) << "a gold with other vertices is an input error";
+    EXPECT_EQ(e.file(), "gold.glb") << "the error names the gold file";
+    EXPECT_EQ(e.field(), "vertices") << "the error names the vertices";
   }
   PreviewOptions bad = o;
   bad.tile = 10;
@@ -232,8 +232,8 @@ TEST(Preview, ErrorPaths) {
     render_preview_image(result, nullptr, nullptr, bad);
     ADD_FAILURE() << "a tile of 10 pixels must throw";
   } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ExitCode::usage);
-    EXPECT_EQ(e.field(), "--tile");
+    EXPECT_EQ(e.code(), ExitCode::usage) << "a bad tile size is a usage error";
+    EXPECT_EQ(e.field(), "--tile") << "the error names --tile";
   }
   bad = o;
   bad.profile_bone = "nose";
@@ -241,8 +241,8 @@ TEST(Preview, ErrorPaths) {
     render_preview_image(result, nullptr, nullptr, bad);
     ADD_FAILURE() << "an unknown profile bone must throw";
   } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ExitCode::usage);
-    EXPECT_EQ(e.field(), "--profile-bone");
+    EXPECT_EQ(e.code(), ExitCode::usage) << "an unknown profile bone is a usage error";
+    EXPECT_EQ(e.field(), "--profile-bone") << "the error names --profile-bone";
   }
   SkinnedMesh empty = result;
   empty.mesh.triangles.clear();
@@ -250,9 +250,9 @@ TEST(Preview, ErrorPaths) {
     render_preview_image(empty, nullptr, nullptr, o);
     ADD_FAILURE() << "a mesh without triangles must throw";
   } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ExitCode::input);
-    EXPECT_EQ(e.file(), "result.glb");
-    EXPECT_EQ(e.field(), "meshes");
+    EXPECT_EQ(e.code(), ExitCode::input) << "a mesh without triangles is an input error";
+    EXPECT_EQ(e.file(), "result.glb") << "the error names the result file";
+    EXPECT_EQ(e.field(), "meshes") << "the error names the meshes";
   }
   const PreviewFrame f = preview_frame(result);
   EXPECT_THROW(render_field(result.mesh, std::vector<float>(3, 0.0f), f, PreviewView::front, 8, 8), std::invalid_argument)
@@ -262,7 +262,7 @@ TEST(Preview, ErrorPaths) {
     write_png(Image(4, 4), std::string(MASKLE_TEST_TMP) + "/no/such/dir/x.png");
     ADD_FAILURE() << "an unwritable path must throw";
   } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ExitCode::output);
+    EXPECT_EQ(e.code(), ExitCode::output) << "an unwritable path is an output error";
   }
 }
 
@@ -274,7 +274,8 @@ TEST(Preview, FitPreviewOnTheExample) {
   Maskle mk = load_maskle(root + "/maskles/default.glb");
   FitResult fit = fit_face(face, markers, mk, fit_options_for(Method::maskle));
   const SkinnedMesh skin = skinned_from_fit(face, fit);
-  ASSERT_EQ(skin.weights.size(), face.mesh.positions.size() * fit.rig.joint_names.size());
+  ASSERT_EQ(skin.weights.size(), face.mesh.positions.size() * fit.rig.joint_names.size())
+      << "dense weights are #V x #J";
   for (size_t v = 0; v < face.mesh.positions.size(); v += 97) {
     float sum = 0.0f;
     for (size_t j = 0; j < fit.rig.joint_names.size(); ++j) sum += skin.weights[v * fit.rig.joint_names.size() + j];
@@ -290,8 +291,8 @@ TEST(Preview, FitPreviewOnTheExample) {
   int w = 0, h = 0, n = 0;
   unsigned char* data = stbi_load_from_memory(reinterpret_cast<const unsigned char*>(bytes.data()), int(bytes.size()),
                                               &w, &h, &n, 3);
-  ASSERT_NE(data, nullptr);
-  EXPECT_EQ(w, 4 * o.tile);
+  ASSERT_NE(data, nullptr) << "stb_image decodes the written preview";
+  EXPECT_EQ(w, 4 * o.tile) << "the preview is columns x tile wide";
   // The jaw-open front view differs from the rest view: the bones move the face.
   stbi_image_free(data);
   const PreviewFrame f = preview_frame(skin);

@@ -3,7 +3,7 @@
 // heatmap per facial bone, the fitted Maskle drawn over the face, posed expressions (linear blend
 // skinning of the re-created bones) and, with a gold rig, gold vs result heatmaps, a per-vertex error
 // map and a weight profile along a vertical line through the lips (the paper's Figure 3). Written as
-// PNG (stb_image_write is seen only by src/preview.cpp). Images are byte-identical across runs and
+// PNG (stb_image_write is seen only by src/preview/raster.cpp). Images are byte-identical across runs and
 // thread counts: each pixel is computed from its own ray only, rows in parallel.
 #pragma once
 #include <cstdint>

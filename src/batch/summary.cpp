@@ -1,0 +1,189 @@
+// Batch mode, the summary: statuses and the batch's exit code, the summary JSON (docs/batch.md) and
+// back, and the merge of shard summaries of one manifest.
+#include "maskle/batch.h"
+
+#include <algorithm>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "maskle/error.h"
+
+namespace maskle {
+
+namespace {
+
+using json = nlohmann::ordered_json;
+
+json score_json(const BatchScore& s) {
+  return {{"case_mean", s.case_mean}, {"rest", s.rest}, {"max_abs_diff", s.max_abs_diff},
+          {"dominant_agreement", s.dominant_agreement}, {"scored_vertices", s.scored_vertices}};
+}
+
+}  // namespace
+
+// ---- statuses and the exit code ----------------------------------------------------------------
+
+const char* status_name(BatchStatus s) {
+  return s == BatchStatus::ok ? "ok" : s == BatchStatus::skipped ? "skipped" : "failed";
+}
+
+int batch_exit_code(const BatchSummary& s) {
+  bool gate = false;
+  for (const BatchItem& i : s.items) {
+    if (i.status == BatchStatus::failed) return int(ExitCode::batch);
+    gate = gate || i.gate_exceeded;
+  }
+  if (!s.missing.empty()) return int(ExitCode::batch);
+  return gate ? int(ExitCode::gate) : 0;
+}
+
+// ---- the summary JSON --------------------------------------------------------------------------
+
+std::string summary_to_json(const BatchSummary& s) {
+  json doc;
+  doc["maskle_version"] = MASKLE_VERSION;
+  doc["manifest"] = s.manifest;
+  doc["manifest_entries"] = s.manifest_entries;
+  doc["shard"] = s.shard;
+  doc["method"] = s.method;
+  doc["jobs"] = s.jobs;
+  doc["max_mean"] = s.max_mean >= 0.0 ? json(s.max_mean) : json(nullptr);
+  size_t counts[3] = {0, 0, 0}, gated = 0;
+  json chars = json::array();
+  for (const BatchItem& i : s.items) {
+    ++counts[int(i.status)];
+    gated += i.gate_exceeded ? 1 : 0;
+    json c;
+    c["index"] = i.index;
+    c["name"] = i.entry.name;
+    c["status"] = status_name(i.status);
+    c["reason"] = i.reason;
+    c["exit_code"] = i.exit_code;
+    c["face"] = i.entry.face;
+    c["markers"] = i.entry.markers;
+    c["maskle"] = i.entry.maskle;
+    c["output"] = i.entry.output;
+    c["gold"] = i.entry.gold.empty() ? json(nullptr) : json(i.entry.gold);
+    c["vertices"] = i.vertices;
+    json st = json::array();
+    for (const auto& [name, sec] : i.stages) st.push_back({{"name", name}, {"seconds", sec}});
+    c["stages"] = st;
+    c["total_seconds"] = i.total_seconds;
+    c["score"] = i.has_score ? score_json(i.score) : json(nullptr);
+    c["gate_exceeded"] = i.gate_exceeded;
+    c["warnings"] = i.warnings;
+    chars.push_back(c);
+  }
+  doc["totals"] = {{"characters", s.items.size()}, {"ok", counts[0]}, {"failed", counts[1]},
+                   {"skipped", counts[2]}, {"gate_exceeded", gated}, {"missing", s.missing.size()}};
+  doc["missing"] = s.missing;
+  doc["exit_code"] = batch_exit_code(s);
+  doc["wall_seconds"] = s.wall_seconds;
+  doc["characters"] = chars;
+  return doc.dump(2) + "\n";
+}
+
+BatchSummary parse_summary(const std::string& text, const std::string& file) {
+  std::string field;
+  try {
+    const json doc = json::parse(text);
+    BatchSummary s;
+    auto get = [&](const json& j, const char* key, const std::string& prefix) -> const json& {
+      field = prefix + key;
+      if (!j.contains(key)) throw input_error(file, field, "missing");
+      return j[key];
+    };
+    s.manifest = get(doc, "manifest", "").get<std::string>();
+    s.manifest_entries = get(doc, "manifest_entries", "").get<size_t>();
+    s.shard = get(doc, "shard", "").get<std::string>();
+    s.method = get(doc, "method", "").get<std::string>();
+    s.jobs = get(doc, "jobs", "").get<int>();
+    const json& mm = get(doc, "max_mean", "");
+    s.max_mean = mm.is_null() ? -1.0 : mm.get<double>();
+    s.wall_seconds = get(doc, "wall_seconds", "").get<double>();
+    s.missing = get(doc, "missing", "").get<std::vector<size_t>>();
+    const json& chars = get(doc, "characters", "");
+    for (size_t k = 0; k < chars.size(); ++k) {
+      const json& c = chars[k];
+      const std::string at = "characters[" + std::to_string(k) + "].";
+      BatchItem i;
+      i.index = get(c, "index", at).get<size_t>();
+      i.entry.name = get(c, "name", at).get<std::string>();
+      const std::string status = get(c, "status", at).get<std::string>();
+      if (status == "ok") i.status = BatchStatus::ok;
+      else if (status == "skipped") i.status = BatchStatus::skipped;
+      else if (status == "failed") i.status = BatchStatus::failed;
+      else throw input_error(file, field, "'" + status + "' is not ok, failed or skipped");
+      i.reason = get(c, "reason", at).get<std::string>();
+      i.exit_code = get(c, "exit_code", at).get<int>();
+      i.entry.face = get(c, "face", at).get<std::string>();
+      i.entry.markers = get(c, "markers", at).get<std::string>();
+      i.entry.maskle = get(c, "maskle", at).get<std::string>();
+      i.entry.output = get(c, "output", at).get<std::string>();
+      const json& gold = get(c, "gold", at);
+      i.entry.gold = gold.is_null() ? "" : gold.get<std::string>();
+      i.vertices = get(c, "vertices", at).get<unsigned>();
+      for (const json& st : get(c, "stages", at))
+        i.stages.emplace_back(st.at("name").get<std::string>(), st.at("seconds").get<double>());
+      i.total_seconds = get(c, "total_seconds", at).get<double>();
+      const json& sc = get(c, "score", at);
+      if (!sc.is_null()) {
+        i.has_score = true;
+        const std::string sp = at + "score.";
+        i.score = {get(sc, "case_mean", sp).get<double>(), get(sc, "rest", sp).get<double>(),
+                   get(sc, "max_abs_diff", sp).get<double>(), get(sc, "dominant_agreement", sp).get<double>(),
+                   get(sc, "scored_vertices", sp).get<unsigned>()};
+      }
+      i.gate_exceeded = get(c, "gate_exceeded", at).get<bool>();
+      i.warnings = get(c, "warnings", at).get<std::vector<std::string>>();
+      s.items.push_back(std::move(i));
+    }
+    return s;
+  } catch (const json::parse_error& e) {
+    throw input_error(file, "", std::string("not valid JSON: ") + e.what());
+  } catch (const json::exception& e) {
+    throw input_error(file, field, std::string("wrong type: ") + e.what());
+  }
+}
+
+BatchSummary merge_summaries(const std::vector<BatchSummary>& summaries, const std::vector<std::string>& files) {
+  BatchSummary m;
+  if (summaries.empty()) return m;
+  m = summaries[0];
+  m.items.clear();
+  m.missing.clear();
+  m.shard = "merged";
+  m.wall_seconds = 0.0;
+  std::map<size_t, size_t> owner;  // manifest index -> summary it came from
+  auto name = [&](size_t f) { return f < files.size() ? files[f] : "summary " + std::to_string(f + 1); };
+  for (size_t f = 0; f < summaries.size(); ++f) {
+    const BatchSummary& s = summaries[f];
+    const std::string file = name(f);
+    if (s.manifest != m.manifest || s.manifest_entries != m.manifest_entries)
+      throw input_error(file, "manifest", "'" + s.manifest + "' (" + std::to_string(s.manifest_entries) +
+                                              " entries) is not the manifest of " + name(0) + " ('" + m.manifest +
+                                              "', " + std::to_string(m.manifest_entries) + " entries)");
+    if (s.method != m.method || s.max_mean != m.max_mean)
+      throw input_error(file, s.method != m.method ? "method" : "max_mean",
+                        "differs from " + name(0) + ": shards of one batch run with the same --method and --max-mean");
+    for (const BatchItem& i : s.items) {
+      if (i.index >= m.manifest_entries)
+        throw input_error(file, "characters", "index " + std::to_string(i.index) + " is outside the manifest");
+      auto o = owner.emplace(i.index, f);
+      if (!o.second)
+        throw input_error(file, "characters", "entry " + std::to_string(i.index) + " ('" + i.entry.name +
+                                                  "') is also in " + name(o.first->second));
+      m.items.push_back(i);
+    }
+    m.wall_seconds = std::max(m.wall_seconds, s.wall_seconds);
+  }
+  std::sort(m.items.begin(), m.items.end(), [](const BatchItem& a, const BatchItem& b) { return a.index < b.index; });
+  for (size_t k = 0; k < m.manifest_entries; ++k)
+    if (!owner.count(k)) m.missing.push_back(k);
+  return m;
+}
+
+}  // namespace maskle
