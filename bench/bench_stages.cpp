@@ -34,6 +34,7 @@
 
 #include "maskle/bones.h"
 #include "maskle/fit.h"
+#include "maskle/gltf_io.h"
 #include "maskle/raycast.h"
 #include "maskle/skin_weights.h"
 #include "maskle/spatial.h"

@@ -1,5 +1,5 @@
-// Baking a Maskle from a rigged face (issue 3; the reverse of the transfer of Evans et al. 2009,
-// section 3.3): the hero face's weights are sampled onto the mask, its joints become anchors.
+// Baking a Maskle from a rigged face (the reverse of the transfer of Evans et al. 2009, section
+// 3.3): the hero face's weights are sampled onto the mask, its joints become anchors.
 #include "maskle/bake.h"
 
 #include <algorithm>
@@ -148,7 +148,7 @@ Maskle bake_onto_template(const SkinnedMesh& gold, const FaceScene& gold_scene, 
   const size_t nj = gold.joint_names.size();
   const int root = root_joint(gold, gold_file);
   // Fit the template with the pipeline; only its fitted vertices are used.
-  FitResult fit = fit_face(gold_scene, markers, templ, fit_options);
+  FitResult fit = fit_face(gold_scene.mesh, gold_scene.path, markers, templ, fit_options);
   Maskle m;
   m.name = templ.name;
   m.positions = fit.fitted_mask;

@@ -194,7 +194,7 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
       item.vertices = unsigned(face.mesh.positions.size());
       item.warnings = face.warnings;
       item.stages.emplace_back("load", seconds_since(t0));
-      FitResult r = fit_face(face, markers, *maskle, fit_options);
+      FitResult r = fit_face(face.mesh, face.path, markers, *maskle, fit_options);
       for (const StageReport& s : r.stages) item.stages.emplace_back(s.name, s.seconds);
       item.warnings.insert(item.warnings.end(), r.warnings.begin(), r.warnings.end());
       auto tw = std::chrono::steady_clock::now();

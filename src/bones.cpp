@@ -5,9 +5,6 @@
 // offset scaled by the fitted face size.
 #include "maskle/bones.h"
 
-#include <glm/gtc/matrix_transform.hpp>
-#include <glm/matrix.hpp>
-
 namespace maskle {
 
 std::vector<glm::vec3> recreate_joints(const Maskle& maskle, const std::vector<glm::vec3>& fitted_positions,
@@ -16,13 +13,6 @@ std::vector<glm::vec3> recreate_joints(const Maskle& maskle, const std::vector<g
   for (uint32_t j = 0; j < maskle.joint_count(); ++j)
     joints[j] = anchor_position(maskle.anchors[j], fitted_positions, maskle.triangles, size);
   return joints;
-}
-
-std::vector<glm::mat4> inverse_bind_matrices(const std::vector<glm::vec3>& joint_positions) {
-  std::vector<glm::mat4> out;
-  out.reserve(joint_positions.size());
-  for (const glm::vec3& p : joint_positions) out.push_back(glm::translate(glm::mat4(1.0f), -p));
-  return out;
 }
 
 }  // namespace maskle

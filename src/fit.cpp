@@ -6,11 +6,6 @@
 #include <algorithm>
 #include <chrono>
 #include <memory>
-#include <cmath>
-
-#include <glm/geometric.hpp>
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
 
 #include "maskle/bones.h"
 #include "maskle/error.h"
@@ -33,40 +28,25 @@ FitOptions fit_options_for(Method method) {
     o.transfer_options.closest_fallback = false;
     o.transfer_options.inpaint = false;
     o.smooth.iterations = 2;
-  } else {
-    o.placement.front_offset = 0.0f;
-    o.transfer_options.interpolation = Interpolation::barycentric;
-    o.transfer_options.max_distance = 0.1f;
-    o.transfer_options.min_normal_dot = 0.5f;
-    o.transfer_options.closest_fallback = true;
-    o.transfer_options.fallback_distance = 0.3f;
-    o.transfer_options.inpaint = true;
-    o.transfer_options.inpaint_distance = 0.15f;
-    o.smooth.iterations = 0;  // the baked weights are already smooth; smoothing blurs the lip borders
   }
   return o;
 }
 
+StageTimer::StageTimer(std::vector<StageReport>& out, const Progress& progress, const std::string& name)
+    : out_(out), progress_(progress), start_(std::chrono::steady_clock::now()) {
+  report_.name = name;
+  if (progress_) progress_(name, 0.0);
+}
+
+StageTimer::~StageTimer() {
+  report_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  if (progress_) progress_(report_.name, 1.0);
+  out_.push_back(report_);
+}
+
+void StageTimer::count(const std::string& name, double value) { report_.counts.emplace_back(name, value); }
+
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-struct StageTimer {
-  std::vector<StageReport>& out;
-  const Progress& progress;
-  StageReport report;
-  Clock::time_point start = Clock::now();
-  StageTimer(std::vector<StageReport>& o, const Progress& p, const std::string& name) : out(o), progress(p) {
-    report.name = name;
-    if (progress) progress(name, 0.0);
-  }
-  void count(const std::string& k, double v) { report.counts.emplace_back(k, v); }
-  ~StageTimer() {
-    report.seconds = std::chrono::duration<double>(Clock::now() - start).count();
-    if (progress) progress(report.name, 1.0);
-    out.push_back(report);
-  }
-};
 
 MarkerPoints marker_points(const std::vector<glm::vec3>& positions, const MarkerIndices& markers) {
   MarkerPoints p;
@@ -74,79 +54,14 @@ MarkerPoints marker_points(const std::vector<glm::vec3>& positions, const Marker
   return p;
 }
 
-// The part of the welded face that the weights can reach: the vertices inside the transfer's
-// sphere (as transfer_weights tests them) grown by `rings` edge rings, every triangle touching
-// them and those triangles' corners, in the face's vertex order (so neighbour lists keep their
-// order and every sum its terms' order). Every vertex outside stays on the root joint: transfer
-// and smoothing on this part give the same rows as on the whole face, bit for bit (smoothing
-// changes a row only next to a row that is not pure root; see docs/performance.md).
-struct Region {
-  TriMesh mesh;                 // positions and normals copied from the face, triangles re-indexed
-  std::vector<uint32_t, UninitialisedAllocator<uint32_t>> index;  // #V (welded) -> vertex of `mesh`, or `none`
-  static constexpr uint32_t none = ~0u;
-};
-
-Region weight_region(TriMesh&& face, const Ball& sphere, int rings) {
-  const size_t nv = face.positions.size();
-  std::vector<uint8_t> core(nv, 0);
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t v = r.begin(); v != r.end(); ++v) core[v] = !(glm::length(face.positions[v] - sphere.centre) > sphere.radius);
-  });
-  for (int it = 0; it < rings; ++it) {  // one edge ring per sweep (marks 2 = added in this sweep)
-    for (const glm::uvec3& t : face.triangles)
-      if (core[t.x] == 1 || core[t.y] == 1 || core[t.z] == 1)
-        for (int k = 0; k < 3; ++k)
-          if (!core[t[k]]) core[t[k]] = 2;
-    for (uint8_t& c : core) c = c ? 1 : 0;
-  }
-  // The part's vertices: the core and the other corners of the triangles that touch it (the rim,
-  // found per block in parallel; marking it is the same in any order).
-  std::vector<uint8_t> used(core);
-  tbb::enumerable_thread_specific<std::vector<uint32_t>> rim;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, face.triangles.size(), 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
-    std::vector<uint32_t>& mine = rim.local();
-    for (size_t i = r.begin(); i != r.end(); ++i) {
-      const glm::uvec3& t = face.triangles[i];
-      if ((core[t.x] || core[t.y] || core[t.z]) && !(core[t.x] && core[t.y] && core[t.z]))
-        for (int k = 0; k < 3; ++k)
-          if (!core[t[k]]) mine.push_back(t[k]);
-    }
-  });
-  for (const std::vector<uint32_t>& mine : rim)
-    for (uint32_t v : mine) used[v] = 1;
-  Region out;
-  out.index.resize(nv);  // every entry is written here
-  uint32_t n = 0;
-  for (size_t v = 0; v < nv; ++v) out.index[v] = used[v] ? n++ : Region::none;
-  // Compacted in place (the new index of a vertex or triangle is never above its old one): no
-  // second copy of the face.
-  for (size_t v = 0; v < nv; ++v)
-    if (used[v]) {
-      face.positions[out.index[v]] = face.positions[v];
-      face.normals[out.index[v]] = face.normals[v];
-    }
-  face.positions.resize(n);
-  face.normals.resize(n);
-  size_t nt = 0;
-  for (size_t i = 0; i < face.triangles.size(); ++i) {
-    const glm::uvec3 t = face.triangles[i];
-    if (core[t.x] || core[t.y] || core[t.z]) face.triangles[nt++] = glm::uvec3(out.index[t.x], out.index[t.y], out.index[t.z]);
-  }
-  face.triangles.resize(nt);
-  out.mesh = std::move(face);
-  return out;
-}
-
 // How far (face-size units) the face tree's queries reach from the mask's placed vertices: the
 // registration's matching distance and its motion. Farther queries stay exact (spatial.h).
 constexpr float reach = 0.25f;
 
-// The mask's vertices where placement puts them on the face (placement without the face: the
-// rotation, scale and translation do not depend on it) and, for a placement in front, copies
-// moved back along the tongue every `reach` up to the front offset and a step more.
-std::vector<glm::vec3> mask_reach(const Maskle& maskle, const MarkerPoints& points, const FaceFrame& frame,
+// The mask's vertices placed on the face and, for a placement in front, copies moved back along
+// the tongue every `reach` up to the front offset and a step more.
+std::vector<glm::vec3> mask_reach(const Maskle& maskle, const Placement& at_face, const FaceFrame& frame,
                                   const FitOptions& options) {
-  const Placement at_face = place_maskle(maskle, points, nullptr, options.placement);
   const std::vector<glm::vec3> placed = placed_positions(maskle, at_face);
   std::vector<glm::vec3> out = placed;
   const float front = options.placement.front_offset;
@@ -157,8 +72,8 @@ std::vector<glm::vec3> mask_reach(const Maskle& maskle, const MarkerPoints& poin
 
 }  // namespace
 
-FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Maskle& maskle, FitOptions options,
-                   const Progress& progress) {
+FitResult fit_face(const TriMesh& face, const std::string& face_file, const MarkerIndices& markers,
+                   const Maskle& maskle, const FitOptions& options, const Progress& progress) {
   FitResult result;
   const uint32_t nj = maskle.joint_count();
 
@@ -167,9 +82,9 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
   TriMesh mesh;
   {
     StageTimer st(result.stages, progress, "weld");
-    weld = weld_by_position(face.mesh.positions);
-    mesh = welded_mesh(face.mesh, weld);
-    st.count("vertices", double(face.mesh.positions.size()));
+    weld = weld_by_position(face.positions);
+    mesh = welded_mesh(face, weld);
+    st.count("vertices", double(face.positions.size()));
     st.count("welded", double(weld.count));
     st.count("triangles", double(mesh.triangles.size()));
   }
@@ -178,8 +93,11 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
   const MarkerPoints points = marker_points(mesh.positions, welded_markers);
   glm::vec3 forward(0.0f);
   for (int k = 0; k < marker_count; ++k) forward += mesh.normals[welded_markers[k]];
-  check_marker_geometry(points, forward, face.path);
+  check_marker_geometry(points, forward, face_file);
   const FaceFrame frame = face_frame(points);
+  // The similarity part of the placement does not depend on the face's triangles: it is computed
+  // once, sizes the face tree's region, and is then moved in front when the method asks for it.
+  const Placement at_face = place_on_face(maskle, points);
 
   // The face's tree (collision of the paper's shrinking, stepping back a placement in front, the
   // closest-point rounds of registration) is built once for the run, region first: the triangles
@@ -191,7 +109,7 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
       uses_face_tree(options.registration)) {
     StageTimer st(result.stages, progress, "face_tree");
     face_tree = std::make_unique<TriangleTree>(mesh.positions, mesh.triangles,
-                                               mask_reach(maskle, points, frame, options), reach * frame.size);
+                                               mask_reach(maskle, at_face, frame, options), reach * frame.size);
     st.count("triangles", double(mesh.triangles.size()));
     st.count("region_triangles", double(face_tree->region_triangles()));
   }
@@ -199,7 +117,8 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
   std::vector<glm::vec3> fitted;
   {
     StageTimer st(result.stages, progress, "placement");
-    result.placement = place_maskle(maskle, points, face_tree.get(), options.placement);
+    result.placement = at_face;
+    if (face_tree) move_in_front(result.placement, maskle, *face_tree, options.placement);
     fitted = placed_positions(maskle, result.placement);
     st.count("scale", result.placement.scale);
     st.count("landmark_rms", result.placement.landmark_rms);
@@ -244,9 +163,13 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
     st.count("joints", nj);
   }
 
-  // Weights are computed on the part of the face they can reach (rows elsewhere stay root).
+  // Weights are computed on the part of the face they can reach: the vertices inside the
+  // transfer's sphere (as transfer_weights tests them) grown by one edge ring per smoothing
+  // iteration. Every vertex outside stays on the root joint: transfer and smoothing on this part
+  // give the same rows as on the whole face, bit for bit (smoothing changes a row only next to a
+  // row that is not pure root; see docs/performance.md).
   const int smooth_rings = std::max(0, options.smooth.iterations);
-  Region part;
+  MeshPart part;
   WeightRows w;  // #part vertices x #J
   if (options.transfer == TransferKind::envelope) {
     StageTimer st(result.stages, progress, "envelope");
@@ -266,10 +189,8 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
     // The mask's BVHs: built once per run.
     RayCaster rays(fitted, maskle.triangles);
     TriangleTree mask_tree(fitted, maskle.triangles);
-    const Ball sphere = bounding_ball(fitted);
     // The whole welded face is not needed any more: it becomes the part.
-    part = weight_region(std::move(mesh), Ball{sphere.centre, sphere.radius * options.transfer_options.sphere_scale},
-                         smooth_rings);
+    part = mesh_part_in_ball(std::move(mesh), transfer_sphere(fitted, options.transfer_options), smooth_rings);
     TransferStats ts;
     w = transfer_weights(part.mesh, maskle, fitted, rays, mask_tree, frame.size, options.transfer_options, &ts);
     ts.unweighted += weld.count - uint32_t(part.mesh.positions.size());  // the root rows outside the part
@@ -282,7 +203,7 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
     if (ts.ray_hits + ts.fallback_hits == 0) {
       std::string why = "no face vertex received weights from the Maskle (check the markers";
       for (const std::string& w : result.warnings) why += "; " + w;  // e.g. shrinking never touched the face
-      throw Error(ExitCode::fit, face.path, "transfer", why + ")");
+      throw Error(ExitCode::fit, face_file, "transfer", why + ")");
     }
   }
 
@@ -298,35 +219,9 @@ FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Ma
 
   {
     StageTimer st(result.stages, progress, "skin");
-    const size_t nv = face.mesh.positions.size();
-    result.rig.joints.resize(nv);
-    result.rig.weights.resize(nv);
-    if (options.keep_dense_weights) result.dense_weights.assign(nv * nj, 0.0f);
-    // Rows outside the part are pure root (joint 0 weight 1, which limit_skin_weights keeps as
-    // is); the others are finished in blocks, in parallel (each row on its own: same result).
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
-      std::vector<float> dense;
-      std::vector<size_t> rows;
-      for (size_t v = r.begin(); v != r.end(); ++v) {
-        const uint32_t p = part.index[weld.rep[v]];
-        if (p == Region::none) {
-          result.rig.joints[v] = glm::u16vec4(0);
-          result.rig.weights[v] = glm::vec4(1, 0, 0, 0);
-          if (options.keep_dense_weights) result.dense_weights[v * nj] = 1.0f;
-          continue;
-        }
-        rows.push_back(v);
-        dense.insert(dense.end(), &w[size_t(p) * nj], &w[size_t(p) * nj] + nj);
-        if (options.keep_dense_weights) std::copy_n(&w[size_t(p) * nj], nj, &result.dense_weights[v * nj]);
-      }
-      std::vector<glm::u16vec4> jj;
-      std::vector<glm::vec4> ww;
-      limit_skin_weights(dense, nj, jj, ww);
-      for (size_t i = 0; i < rows.size(); ++i) {
-        result.rig.joints[rows[i]] = jj[i];
-        result.rig.weights[rows[i]] = ww[i];
-      }
-    });
+    const size_t nv = face.positions.size();
+    finish_skin_weights(w, nj, weld.rep, part.index.data(), result.rig.joints, result.rig.weights,
+                        options.keep_dense_weights ? &result.dense_weights : nullptr);
     result.rig.joint_names = maskle.joint_names;
     result.rig.joint_parents = maskle.joint_parents;
     result.rig.joint_positions = joints;

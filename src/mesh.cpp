@@ -6,8 +6,11 @@
 #include <cstring>
 
 #include <glm/geometric.hpp>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
+
+#include "maskle/spatial.h"
 
 namespace maskle {
 
@@ -160,9 +163,7 @@ Adjacency adjacency_rows(const std::vector<glm::uvec3>& triangles, uint32_t rows
     }
   });
   // The unique entries move down in place, row after row (a row never moves up): no second array
-  // to allocate and first touch (47 MB at 2M vertices, where sorting and copying took 0.18 to
-  // 0.19 s, sorting and compacting 0.06 to 0.10 s). The neighbours keep raw's capacity, about
-  // twice their size.
+  // to allocate and first touch. The neighbours keep raw's capacity, about twice their size.
   Adjacency adj;
   adj.offsets.assign(size_t(rows) + 1, 0);
   for (uint32_t v = 0; v < rows; ++v) {
@@ -208,6 +209,56 @@ Bounds bounds_of(const std::vector<glm::vec3>& positions) {
     b.max = glm::max(b.max, p);
   }
   return b;
+}
+
+MeshPart mesh_part_in_ball(TriMesh&& mesh, const Ball& ball, int rings) {
+  const size_t nv = mesh.positions.size();
+  std::vector<uint8_t> core(nv, 0);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t v = r.begin(); v != r.end(); ++v) core[v] = !(glm::length(mesh.positions[v] - ball.centre) > ball.radius);
+  });
+  for (int it = 0; it < rings; ++it) {  // one edge ring per sweep (marks 2 = added in this sweep)
+    for (const glm::uvec3& t : mesh.triangles)
+      if (core[t.x] == 1 || core[t.y] == 1 || core[t.z] == 1)
+        for (int k = 0; k < 3; ++k)
+          if (!core[t[k]]) core[t[k]] = 2;
+    for (uint8_t& c : core) c = c ? 1 : 0;
+  }
+  // The part's vertices: the core and the rim (found per block in parallel; marking it is the
+  // same in any order).
+  std::vector<uint8_t> used(core);
+  tbb::enumerable_thread_specific<std::vector<uint32_t>> rim;
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<uint32_t>& mine = rim.local();
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      const glm::uvec3& t = mesh.triangles[i];
+      if ((core[t.x] || core[t.y] || core[t.z]) && !(core[t.x] && core[t.y] && core[t.z]))
+        for (int k = 0; k < 3; ++k)
+          if (!core[t[k]]) mine.push_back(t[k]);
+    }
+  });
+  for (const std::vector<uint32_t>& mine : rim)
+    for (uint32_t v : mine) used[v] = 1;
+  MeshPart out;
+  out.index.resize(nv);  // every entry is written here
+  uint32_t n = 0;
+  for (size_t v = 0; v < nv; ++v) out.index[v] = used[v] ? n++ : MeshPart::none;
+  // Compacted in place (the new index of a vertex or triangle is never above its old one).
+  for (size_t v = 0; v < nv; ++v)
+    if (used[v]) {
+      mesh.positions[out.index[v]] = mesh.positions[v];
+      mesh.normals[out.index[v]] = mesh.normals[v];
+    }
+  mesh.positions.resize(n);
+  mesh.normals.resize(n);
+  size_t nt = 0;
+  for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+    const glm::uvec3 t = mesh.triangles[i];
+    if (core[t.x] || core[t.y] || core[t.z]) mesh.triangles[nt++] = glm::uvec3(out.index[t.x], out.index[t.y], out.index[t.z]);
+  }
+  mesh.triangles.resize(nt);
+  out.mesh = std::move(mesh);
+  return out;
 }
 
 }  // namespace maskle

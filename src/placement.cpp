@@ -32,8 +32,7 @@ static MarkerPoints landmark_points(const Maskle& m) {
   return p;
 }
 
-Placement place_maskle(const Maskle& maskle, const MarkerPoints& face_markers, const TriangleTree* face,
-                       const PlacementOptions& options) {
+Placement place_on_face(const Maskle& maskle, const MarkerPoints& face_markers) {
   const MarkerPoints mask_markers = landmark_points(maskle);
   const FaceFrame ff = face_frame(face_markers);
   const FaceFrame mf = face_frame(mask_markers);
@@ -88,29 +87,38 @@ Placement place_maskle(const Maskle& maskle, const MarkerPoints& face_markers, c
     rms += glm::dot(d, d);
   }
   pl.landmark_rms = float(std::sqrt(rms / marker_count) / ff.size);
+  return pl;
+}
 
-  if (options.front_offset > 0.0f && face != nullptr && !face->empty()) {
-    // Step back until the whole mask is clear of the face, then keep a small gap.
-    const float step = 0.05f * ff.size;
-    pl.offset = options.front_offset * ff.size;
-    const float limit = pl.offset + 20.0f * ff.size;
-    for (;;) {
-      bool touches = false;
-      for (const glm::uvec3& t : maskle.triangles) {
-        if (face->intersects_triangle(pl.apply(maskle.positions[t.x]), pl.apply(maskle.positions[t.y]),
-                                      pl.apply(maskle.positions[t.z]))) {
-          touches = true;
-          break;
-        }
+void move_in_front(Placement& pl, const Maskle& maskle, const TriangleTree& face, const PlacementOptions& options) {
+  if (!(options.front_offset > 0.0f) || face.empty()) return;
+  // Step back until the whole mask is clear of the face, then keep a small gap.
+  const float size = pl.face_frame.size;
+  const float step = 0.05f * size;
+  pl.offset = options.front_offset * size;
+  const float limit = pl.offset + 20.0f * size;
+  for (;;) {
+    bool touches = false;
+    for (const glm::uvec3& t : maskle.triangles) {
+      if (face.intersects_triangle(pl.apply(maskle.positions[t.x]), pl.apply(maskle.positions[t.y]),
+                                   pl.apply(maskle.positions[t.z]))) {
+        touches = true;
+        break;
       }
-      if (!touches) break;
-      pl.offset += step;
-      if (pl.offset > limit)
-        throw Error(ExitCode::fit, "", "placement",
-                    "the Maskle cannot be placed in front of the face without touching it (check the markers)");
     }
-    pl.offset += options.clearance * ff.size;
+    if (!touches) break;
+    pl.offset += step;
+    if (pl.offset > limit)
+      throw Error(ExitCode::fit, "", "placement",
+                  "the Maskle cannot be placed in front of the face without touching it (check the markers)");
   }
+  pl.offset += options.clearance * size;
+}
+
+Placement place_maskle(const Maskle& maskle, const MarkerPoints& face_markers, const TriangleTree* face,
+                       const PlacementOptions& options) {
+  Placement pl = place_on_face(maskle, face_markers);
+  if (face != nullptr) move_in_front(pl, maskle, *face, options);
   return pl;
 }
 

@@ -1,10 +1,12 @@
-// Finishing dense weights for glTF (style.md practice 11, after meshoptimizer gltf/mesh.cpp
-// filterBones): drop tiny influences, smooth top-k limit, heaviest first, exact float sums.
+// Finishing dense weights for glTF (after meshoptimizer gltf/mesh.cpp filterBones): drop tiny
+// influences, top-k limit (hard or smooth), heaviest first, exact float sums.
 #include "maskle/skin_weights.h"
 
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+
+#include <tbb/parallel_for.h>
 
 namespace maskle {
 
@@ -54,6 +56,41 @@ void limit_skin_weights(const std::vector<float>& dense, uint32_t joint_count, s
     joints[v] = jj;
     weights[v] = glm::vec4(w[0], w[1], w[2], w[3]);
   }
+}
+
+void finish_skin_weights(const WeightRows& rows, uint32_t joint_count, const std::vector<uint32_t>& welded,
+                         const uint32_t* row_of, std::vector<glm::u16vec4>& joints, std::vector<glm::vec4>& weights,
+                         std::vector<float>* dense, const SkinLimitOptions& options) {
+  const uint32_t nj = joint_count;
+  const size_t nv = welded.size();
+  joints.resize(nv);
+  weights.resize(nv);
+  if (dense) dense->assign(nv * nj, 0.0f);
+  // Vertices without a row are pure root (joint 0 weight 1, which limit_skin_weights keeps as is);
+  // the others are finished in blocks, in parallel (each row on its own: same result).
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    std::vector<float> block;
+    std::vector<size_t> at;
+    for (size_t v = r.begin(); v != r.end(); ++v) {
+      const uint32_t p = row_of[welded[v]];
+      if (p == MeshPart::none) {
+        joints[v] = glm::u16vec4(0);
+        weights[v] = glm::vec4(1, 0, 0, 0);
+        if (dense) (*dense)[v * nj] = 1.0f;
+        continue;
+      }
+      at.push_back(v);
+      block.insert(block.end(), &rows[size_t(p) * nj], &rows[size_t(p) * nj] + nj);
+      if (dense) std::copy_n(&rows[size_t(p) * nj], nj, &(*dense)[v * nj]);
+    }
+    std::vector<glm::u16vec4> jj;
+    std::vector<glm::vec4> ww;
+    limit_skin_weights(block, nj, jj, ww, options);
+    for (size_t i = 0; i < at.size(); ++i) {
+      joints[at[i]] = jj[i];
+      weights[at[i]] = ww[i];
+    }
+  });
 }
 
 }  // namespace maskle

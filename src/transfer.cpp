@@ -19,6 +19,7 @@
 
 #include "maskle/raycast.h"
 #include "maskle/spatial.h"
+#include "maskle/uninitialised.h"
 
 namespace maskle {
 
@@ -27,19 +28,6 @@ namespace {
 // What the ray loop did with a vertex: beyond the mask's sphere, inside it but left on the root,
 // weighted by a ray hit or the closest-point fallback, or left to the inpainting.
 enum class State : uint8_t { outside, root, hit, fallback, unmatched };
-
-struct Sphere {
-  glm::vec3 centre{0.0f};
-  float radius = 0.0f;
-};
-
-Sphere bounding_sphere(const std::vector<glm::vec3>& p) {
-  Bounds b = bounds_of(p);
-  Sphere s;
-  s.centre = 0.5f * (b.min + b.max);
-  for (const glm::vec3& q : p) s.radius = std::max(s.radius, glm::length(q - s.centre));
-  return s;
-}
 
 // Polygon face of each mask triangle (triangulate_faces splits faces in order).
 std::vector<uint32_t> triangle_faces(const Maskle& m) {
@@ -51,6 +39,10 @@ std::vector<uint32_t> triangle_faces(const Maskle& m) {
 }
 
 }  // namespace
+
+Ball transfer_sphere(const std::vector<glm::vec3>& mask_positions, const TransferOptions& options) {
+  return bounding_ball(mask_positions, options.sphere_scale);
+}
 
 WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
                             const std::vector<glm::vec3>& mask_positions, const RayCaster& mask_rays,
@@ -64,8 +56,7 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
   // (its first touch, in parallel), numbered after it.
   std::vector<int, UninitialisedAllocator<int>> unknown_id(nv);
 
-  const Sphere sphere = bounding_sphere(mask_positions);
-  const float radius = sphere.radius * options.sphere_scale;
+  const Ball sphere = transfer_sphere(mask_positions, options);
   const float max_dist = options.max_distance > 0.0f ? options.max_distance * size : 0.0f;
   const std::vector<uint32_t> tri_face = triangle_faces(maskle);
   const bool faces_match = tri_face.size() == maskle.triangles.size();
@@ -127,7 +118,7 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
       std::fill(row, row + nj, 0.0f);
       unknown_id[v] = -1;
       const glm::vec3& p = face.positions[v];
-      if (glm::length(p - sphere.centre) > radius) {
+      if (glm::length(p - sphere.centre) > sphere.radius) {
         row[0] = 1.0f;
         continue;
       }
@@ -232,8 +223,8 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
         };
         // When every known neighbour of the part carries the same row, that row is the solution
         // (a constant satisfies every equation, and the solution is unique): nothing to solve.
-        // With no known neighbour at all the solution is zero: the root. At 2M vertices the two
-        // largest parts (66k unknowns each, beside the mask's edge) have only root rows around.
+        // With no known neighbour at all the solution is zero: the root (the largest parts, beside
+        // the mask's edge, often have only root rows around).
         const float* border = nullptr;
         bool constant = true;
         for (int li = 0; li < pm && constant; ++li) {

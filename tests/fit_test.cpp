@@ -70,7 +70,7 @@ void expect_lips_right(const Example& e, const FitResult& r, float radius) {
 TEST(Fit, PaperMethodPaperMaskleOnTheNeutralFace) {
   Example e = load_example("mh_neutral");
   Maskle m = load_maskle(root + "/maskles/paper.glb");
-  FitResult r = fit_face(e.face, e.markers, m, fit_options_for(Method::paper));
+  FitResult r = fit_face(e.face.mesh, e.face.path, e.markers, m, fit_options_for(Method::paper));
   ASSERT_EQ(r.rig.joints.size(), e.face.mesh.positions.size()) << "one influence set per vertex, order kept";
   auto shrink = std::find_if(r.stages.begin(), r.stages.end(), [](const StageReport& s) { return s.name == "shrink"; });
   ASSERT_NE(shrink, r.stages.end()) << "the paper method shrinks";
@@ -80,7 +80,7 @@ TEST(Fit, PaperMethodPaperMaskleOnTheNeutralFace) {
 TEST(Fit, DefaultMaskleIsAccurateOnAnotherFace) {
   Example e = load_example("mh_caricature");
   Maskle m = load_maskle(root + "/maskles/default.glb");
-  FitResult r = fit_face(e.face, e.markers, m, fit_options_for(Method::maskle));
+  FitResult r = fit_face(e.face.mesh, e.face.path, e.markers, m, fit_options_for(Method::maskle));
   expect_lips_right(e, r, 0.003f);
   SkinnedMesh gold = load_skinned(root + "/examples/mh_caricature/gold.glb");
   SkinnedMesh res;
@@ -98,11 +98,11 @@ TEST(Fit, ResultsDoNotDependOnTheThreadCount) {
   std::vector<float> one, two;
   {
     auto limit = limit_threads(1);
-    one = fit_face(e.face, e.markers, m, fit_options_for(Method::maskle)).dense_weights;
+    one = fit_face(e.face.mesh, e.face.path, e.markers, m, fit_options_for(Method::maskle)).dense_weights;
   }
   {
     auto limit = limit_threads(2);
-    two = fit_face(e.face, e.markers, m, fit_options_for(Method::maskle)).dense_weights;
+    two = fit_face(e.face.mesh, e.face.path, e.markers, m, fit_options_for(Method::maskle)).dense_weights;
   }
   EXPECT_TRUE(one == two) << "bit-identical weights with 1 and 2 threads";
 }

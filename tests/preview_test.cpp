@@ -272,7 +272,7 @@ TEST(Preview, FitPreviewOnTheExample) {
   FaceScene face = load_face(root + "/examples/mh_neutral/face.glb");
   MarkerIndices markers = load_markers(root + "/examples/mh_neutral/markers.json", uint32_t(face.mesh.positions.size()));
   Maskle mk = load_maskle(root + "/maskles/default.glb");
-  FitResult fit = fit_face(face, markers, mk, fit_options_for(Method::maskle));
+  FitResult fit = fit_face(face.mesh, face.path, markers, mk, fit_options_for(Method::maskle));
   const SkinnedMesh skin = skinned_from_fit(face, fit);
   ASSERT_EQ(skin.weights.size(), face.mesh.positions.size() * fit.rig.joint_names.size());
   for (size_t v = 0; v < face.mesh.positions.size(); v += 97) {

@@ -28,10 +28,23 @@ struct TransferRun {
   TransferStats stats;
 };
 
+// Rays alone (the stage options these tests were written for): rays bounded at 0.25 face sizes,
+// no normal gate, no fallback, no inpainting.
+TransferOptions rays_only() {
+  TransferOptions o;
+  o.max_distance = 0.25f;
+  o.min_normal_dot = -1.0f;
+  o.closest_fallback = false;
+  o.fallback_distance = 0.05f;
+  o.inpaint = false;
+  o.inpaint_distance = 0.1f;
+  return o;
+}
+
 // Options under which every vertex whose ray misses is left to the inpainting (the fallback
 // reaches almost nowhere, the inpainting everywhere).
 TransferOptions inpaint_what_rays_miss(float sphere_scale) {
-  TransferOptions o;
+  TransferOptions o = rays_only();
   o.sphere_scale = sphere_scale;
   o.closest_fallback = true;
   o.fallback_distance = 1e-6f;
@@ -54,7 +67,7 @@ TEST(Transfer, ReproducesTheMaskWeightsAtItsVerticesAndSumsToOne) {
   Maskle m = linear_mask();
   for (Interpolation interp : {Interpolation::barycentric, Interpolation::shepard}) {
     TriMesh face = test::grid(4, 4, 0, 1, 0, 1, 0.02f);  // the mask's vertices, 2 cm in front
-    TransferOptions o;
+    TransferOptions o = rays_only();
     o.interpolation = interp;
     o.sphere_scale = 1.5f;
     TransferRun r = run(face, m, o);
@@ -75,7 +88,7 @@ TEST(Transfer, ReproducesTheMaskWeightsAtItsVerticesAndSumsToOne) {
 TEST(Transfer, InterpolatesBetweenVerticesAndCastsBothWays) {
   Maskle m = linear_mask();
   TriMesh face = test::grid(7, 7, 0.05f, 0.95f, 0.05f, 0.95f, -0.03f);  // behind the mask: the -normal ray hits
-  TransferOptions o;
+  TransferOptions o = rays_only();
   o.sphere_scale = 1.5f;
   TransferRun r = run(face, m, o);
   EXPECT_EQ(r.stats.ray_hits, face.positions.size());
@@ -86,7 +99,7 @@ TEST(Transfer, InterpolatesBetweenVerticesAndCastsBothWays) {
 TEST(Transfer, VerticesWithoutAHitStayOnTheRoot) {
   Maskle m = linear_mask();
   TriMesh face = test::grid(2, 2, 3, 4, 3, 4, 0.0f);  // beside the mask: outside the sphere
-  TransferRun r = run(face, m, TransferOptions{});
+  TransferRun r = run(face, m, rays_only());
   for (size_t v = 0; v < face.positions.size(); ++v) EXPECT_EQ(r.w[v * 3], 1.0f) << "vertex " << v << " on the root";
   EXPECT_EQ(r.stats.ray_hits, 0u);
   EXPECT_EQ(r.stats.unweighted, face.positions.size());
@@ -96,7 +109,7 @@ TEST(Transfer, RobustFallbackAndInpainting) {
   Maskle m = linear_mask();
   // A face grid a bit larger than the mask: border vertices' rays miss.
   TriMesh face = test::grid(16, 16, -0.4f, 1.4f, -0.4f, 1.4f, 0.01f);
-  TransferOptions o;
+  TransferOptions o = rays_only();
   o.sphere_scale = 2.0f;
   o.min_normal_dot = 0.5f;
   o.closest_fallback = true;

@@ -2,7 +2,6 @@
 #pragma once
 #include <vector>
 
-#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
 #include "maskle/maskle_asset.h"
@@ -13,8 +12,5 @@ namespace maskle {
 // of the face markers), so anchor offsets scale with the face.
 std::vector<glm::vec3> recreate_joints(const Maskle& maskle, const std::vector<glm::vec3>& fitted_positions,
                                        float size);
-
-// Inverse bind matrices for joints with translation-only world transforms (column-major, glTF).
-std::vector<glm::mat4> inverse_bind_matrices(const std::vector<glm::vec3>& joint_positions);
 
 }  // namespace maskle

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "maskle/gltf_io.h"
+#include "maskle/rig.h"
 
 namespace maskle {
 

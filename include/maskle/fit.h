@@ -1,17 +1,20 @@
 // The whole Maskle pipeline (paper 3.2 and 3.3): placement, shrinking or registration, bones,
 // weight transfer, smoothing. FitOptions -> FitResult with per-stage statistics.
 #pragma once
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "maskle/envelope.h"
-#include "maskle/gltf_io.h"
 #include "maskle/maskle_asset.h"
 #include "maskle/markers.h"
+#include "maskle/mesh.h"
 #include "maskle/placement.h"
 #include "maskle/register.h"
+#include "maskle/rig.h"
 #include "maskle/shrink.h"
 #include "maskle/smooth.h"
 #include "maskle/transfer.h"
@@ -27,6 +30,8 @@ enum class TransferKind {
   envelope,  // envelope baseline with the same re-created bones
 };
 
+// The defaults are the default method's (Method::maskle); fit_options_for(Method::paper) is the
+// paper's preset over them.
 struct FitOptions {
   Method method = Method::maskle;
   TransferKind transfer = TransferKind::rays;
@@ -41,9 +46,10 @@ struct FitOptions {
   bool keep_dense_weights = true;
 };
 
-// The options of a method: the stage settings it decides (placement in front or on the face,
-// shrinking or registration, Shepard or barycentric, robust transfer on or off, smoothing).
-// Callers start from these and override single settings.
+// The options of a method: the defaults for Method::maskle; for Method::paper the stage settings
+// the paper decides (placement in front, shrinking, Shepard interpolation, rays without bounds or
+// the robust additions, two smoothing iterations) over them. Callers start from these and
+// override single settings.
 FitOptions fit_options_for(Method method);
 
 // One pipeline stage as reported by -v and --report.
@@ -51,6 +57,26 @@ struct StageReport {
   std::string name;
   double seconds = 0.0;
   std::vector<std::pair<std::string, double>> counts;  // name -> value, in order
+};
+
+// Progress callback: stage name and fraction done (0..1). May be empty.
+using Progress = std::function<void(const std::string& stage, double fraction)>;
+
+// Times one stage and reports it: reports progress 0 when made and 1 when it ends, and appends
+// its StageReport (the time from construction, the counts in the order given) to `out` then.
+class StageTimer {
+public:
+  StageTimer(std::vector<StageReport>& out, const Progress& progress, const std::string& name);
+  ~StageTimer();
+  StageTimer(const StageTimer&) = delete;
+  StageTimer& operator=(const StageTimer&) = delete;
+  void count(const std::string& name, double value);
+
+private:
+  std::vector<StageReport>& out_;
+  const Progress& progress_;
+  StageReport report_;
+  std::chrono::steady_clock::time_point start_;
 };
 
 struct FitResult {
@@ -63,13 +89,12 @@ struct FitResult {
   std::vector<std::string> warnings;        // e.g. "shrinking stopped at the iteration bound"
 };
 
-// Progress callback: stage name and fraction done (0..1). May be empty.
-using Progress = std::function<void(const std::string& stage, double fraction)>;
-
-// Runs the pipeline on `face` with markers (indices into face.mesh.positions).
-// Throws Error(fit) when the Maskle cannot be fitted (degenerate placement, nothing weighted).
-FitResult fit_face(const FaceScene& face, const MarkerIndices& markers, const Maskle& maskle,
-                   FitOptions options, const Progress& progress = {});
+// Runs the pipeline on the face mesh `face` (world-space positions and triangles; its normals are
+// not used, the welded mesh's are computed) with markers (indices into face.positions);
+// `face_file` names the face in errors. Throws Error(fit) when the Maskle cannot be fitted
+// (degenerate placement, nothing weighted).
+FitResult fit_face(const TriMesh& face, const std::string& face_file, const MarkerIndices& markers,
+                   const Maskle& maskle, const FitOptions& options, const Progress& progress = {});
 
 }  // namespace maskle
 

@@ -12,6 +12,7 @@
 
 #include "maskle/maskle_asset.h"
 #include "maskle/mesh.h"
+#include "maskle/rig.h"
 
 namespace maskle {
 
@@ -48,17 +49,6 @@ FaceScene load_face(const std::string& path, const FaceLoadOptions& options = {}
 // The same from the bytes of a .glb or .gltf held in memory; `name` names it in errors. URIs
 // other than data URIs (external .bin, images) are an input error: nothing is read from disk.
 FaceScene load_face_from_memory(const std::string& bytes, const std::string& name, const FaceLoadOptions& options = {});
-
-// The rig to add to the face.
-struct FaceRig {
-  std::vector<std::string> joint_names;  // #J, joint 0 the root
-  std::vector<int> joint_parents;        // #J, -1 for the root
-  std::vector<glm::vec3> joint_positions;  // #J world space
-  // Per face vertex (#V of FaceScene::mesh), up to four influences heaviest first, exact float sums
-  // of 1, unused slots joint 0 weight 0 (see skin_weights.h).
-  std::vector<glm::u16vec4> joints;
-  std::vector<glm::vec4> weights;
-};
 
 // Writes the face with the rig: joint nodes (root at the top level, translation only), a skin with
 // inverse bind matrices, JOINTS_0/WEIGHTS_0 on every primitive of the face mesh. Format follows the
@@ -109,13 +99,6 @@ void write_maskle(const Maskle& maskle, const std::string& path);
 // A skinned mesh read back (for compare and bake): world positions of the first skinned mesh
 // primitive set with `vertex_count` vertices (or the first skinned mesh when 0), dense weights
 // summed over all JOINTS_n/WEIGHTS_n sets, joint names and world joint positions.
-struct SkinnedMesh {
-  TriMesh mesh;
-  std::vector<std::string> joint_names;    // #J
-  std::vector<int> joint_parents;          // #J, -1 where the parent is not a joint
-  std::vector<glm::vec3> joint_positions;  // #J world space, from the joint nodes
-  std::vector<float> weights;              // #V x #J, as stored (not renormalised)
-};
 SkinnedMesh load_skinned(const std::string& path, uint32_t vertex_count = 0);
 
 }  // namespace maskle

@@ -5,9 +5,11 @@
 
 #include <glm/vec3.hpp>
 
-#include "maskle/weight_rows.h"
+#include "maskle/uninitialised.h"
 
 namespace maskle {
+
+struct Ball;  // spatial.h
 
 struct TriMesh {
   std::vector<glm::vec3> positions;   // #V
@@ -51,5 +53,18 @@ struct Bounds {
   float diagonal() const;
 };
 Bounds bounds_of(const std::vector<glm::vec3>& positions);
+
+// The part of a mesh that a computation confined to a ball can reach: the vertices inside the
+// ball (not farther from its centre than its radius) grown by `rings` edge rings (the core),
+// every triangle with a corner in the core, and those triangles' other corners (the rim). Vertices
+// and triangles keep the mesh's order, so neighbour lists keep their order and every sum over
+// them its terms' order. `mesh` needs normals (#V); it is consumed (compacted in place into the
+// part: no second copy).
+struct MeshPart {
+  TriMesh mesh;  // positions and normals copied from the whole mesh, triangles re-indexed
+  std::vector<uint32_t, UninitialisedAllocator<uint32_t>> index;  // #V of the whole mesh -> vertex of `mesh`, or `none`
+  static constexpr uint32_t none = ~0u;
+};
+MeshPart mesh_part_in_ball(TriMesh&& mesh, const Ball& ball, int rings);
 
 }  // namespace maskle

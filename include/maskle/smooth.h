@@ -9,7 +9,9 @@
 namespace maskle {
 
 struct SmoothOptions {
-  int iterations = 2;      // 0 = no smoothing
+  // 0 = no smoothing, the default: the baked weights are already smooth and smoothing blurs the
+  // lip borders. The paper method smooths twice.
+  int iterations = 0;
   float strength = 0.5f;   // move this fraction toward the neighbour average per iteration
 };
 

@@ -8,12 +8,12 @@
 
 #include "maskle/maskle_asset.h"
 #include "maskle/mesh.h"
+#include "maskle/spatial.h"
 #include "maskle/weight_rows.h"
 
 namespace maskle {
 
 class RayCaster;
-class TriangleTree;
 
 enum class Interpolation {
   shepard,      // inverse-distance weighting of the hit face's corners (paper 3.3, Amidror 2002)
@@ -26,16 +26,21 @@ struct TransferOptions {
   // Only vertices inside the mask's bounding sphere (centre of its bounds, radius to the farthest
   // vertex) times this factor are considered (paper: "the largest possible circumsphere").
   float sphere_scale = 1.0f;
-  float max_distance = 0.25f;     // rays longer than this (face-size units) miss; 0 = unbounded
-  float min_normal_dot = -1.0f;   // hits whose mask normal disagrees more with the vertex normal miss
+  float max_distance = 0.1f;      // rays longer than this (face-size units) miss; 0 = unbounded
+  float min_normal_dot = 0.5f;    // hits whose mask normal disagrees more with the vertex normal miss
   // Robust additions (off for the paper method): a closest-point fallback for vertices whose ray
   // missed, gated by fallback_distance and min_normal_dot, and a harmonic inpainting of vertices
   // near the mask (within inpaint_distance) that are still unmatched.
-  bool closest_fallback = false;
-  float fallback_distance = 0.05f;  // face-size units (the default method uses 0.3: fit_options_for)
-  bool inpaint = false;
-  float inpaint_distance = 0.1f;
+  bool closest_fallback = true;
+  float fallback_distance = 0.3f;  // face-size units
+  bool inpaint = true;
+  float inpaint_distance = 0.15f;  // face-size units
 };
+
+// The mask's bounding sphere (centre of its bounds, radius to the farthest vertex) scaled by
+// options.sphere_scale: transfer_weights leaves the face vertices farther from its centre than its
+// radius on the root without casting a ray.
+Ball transfer_sphere(const std::vector<glm::vec3>& mask_positions, const TransferOptions& options);
 
 struct TransferStats {
   uint32_t vertices = 0;        // face vertices

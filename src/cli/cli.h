@@ -32,6 +32,9 @@ Progress terminal_progress(bool enabled);
 void print_stages(const std::vector<StageReport>& stages);
 nlohmann::ordered_json stages_json(const std::vector<StageReport>& stages);
 
+// A number as printf's %g writes it: help texts state the options' defaults with it.
+std::string number_text(double value);
+
 // Writes JSON to a file atomically (Error(output) on failure).
 void write_json(const std::string& path, const nlohmann::ordered_json& doc);
 

@@ -12,8 +12,8 @@ namespace maskle::cli {
 namespace {
 
 struct BakeArgs {
-  std::string gold, markers, maskle, output, name = "baked", method = "maskle";
-  int margin = 2;
+  std::string gold, markers, maskle, output, name = BakeOptions{}.name, method = "maskle";
+  int margin = BakeOptions{}.margin_rings;
   bool verbose = false;
 };
 
@@ -33,7 +33,7 @@ int run_bake(const BakeArgs& a) {
       throw input_error(a.gold, "meshes", "the skinned mesh is not the largest triangle mesh; cannot bake onto a template");
     Maskle templ = load_maskle(a.maskle);
     m = bake_onto_template(gold, scene, markers, templ, fit_options_for(a.method == "paper" ? Method::paper : Method::maskle), a.gold);
-    if (a.name != "baked") m.name = a.name;
+    if (a.name != BakeOptions{}.name) m.name = a.name;
   }
   write_maskle(m, a.output);
   if (a.verbose)

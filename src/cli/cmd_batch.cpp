@@ -181,7 +181,7 @@ Command add_batch(CLI::App& root) {
   c->add_option("-j,--jobs", args->jobs, "Characters in parallel (default: all cores); results do not depend on it")
       ->check(CLI::Range(0, 4096))->group("Performance");
   c->add_flag("--skip-existing", args->skip_existing, "Skip characters whose output is newer than all its inputs")->group("Performance");
-  c->add_option("--shard", args->shard, "Run only slice i of N (default 1/1): entries with index % N == i - 1")->group("Farm");
+  c->add_option("--shard", args->shard, "Run only slice i of N (default " + args->shard + "): entries with index % N == i - 1")->group("Farm");
   c->add_option("--merge-summaries", args->merge, "Merge shard summaries into --summary instead of running")
       ->expected(1, -1)->group("Farm");
   return {c, [args]() { return run_batch_command(*args); }};

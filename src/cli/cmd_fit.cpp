@@ -30,6 +30,41 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
+// The resolved settings, in order: --report writes them as they are, -v prints them on one line.
+nlohmann::ordered_json settings_json(const FitArgs& a, const FitOptions& o) {
+  nlohmann::ordered_json s;
+  s["method"] = a.method;
+  s["transfer"] = a.transfer;
+  s["interpolation"] = o.transfer_options.interpolation == Interpolation::shepard ? "shepard" : "barycentric";
+  s["shrink"] = {{"a", o.shrink.a}, {"b", o.shrink.b}, {"max_iterations", o.shrink.max_iterations}};
+  s["registration_iterations"] = o.registration.iterations;
+  s["smoothing"] = {{"iterations", o.smooth.iterations}, {"strength", o.smooth.strength}};
+  s["threads"] = a.threads;
+  return s;
+}
+
+// One value of the settings as -v prints it: strings as they are, numbers as %g.
+std::string setting_text(const nlohmann::ordered_json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_number_float()) return number_text(v.get<double>());
+  return v.dump();
+}
+
+// "key=value key=value group key=value key=value ...": the settings on one line.
+std::string settings_line(const nlohmann::ordered_json& settings) {
+  std::string line;
+  for (auto it = settings.begin(); it != settings.end(); ++it) {
+    line += line.empty() ? "" : " ";
+    if (!it->is_object()) {
+      line += it.key() + "=" + setting_text(*it);
+      continue;
+    }
+    line += it.key();
+    for (auto kv = it->begin(); kv != it->end(); ++kv) line += " " + kv.key() + "=" + setting_text(*kv);
+  }
+  return line;
+}
+
 int run_fit(const FitArgs& a) {
   auto threads = limit_threads(a.threads);
   if (same_file(a.input, a.output))
@@ -60,65 +95,54 @@ int run_fit(const FitArgs& a) {
   std::vector<StageReport> stages;
   auto t0 = std::chrono::steady_clock::now();
   Progress progress = terminal_progress(!a.quiet && !a.verbose);
-  if (progress) progress("load", 0.0);
-  FaceLoadOptions lo;
-  lo.mesh_name = a.mesh;
-  lo.node_name = a.node;
-  FaceScene face = load_face(a.input, lo);
-  MarkerIndices markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
-  Maskle maskle = load_maskle(maskle_path);
-  check_rig_write_options(face, maskle.joint_names, write_options);
+  FaceScene face;
+  MarkerIndices markers;
+  Maskle maskle;
   {
-    StageReport r;
-    r.name = "load";
-    r.seconds = seconds_since(t0);
-    r.counts = {{"vertices", double(face.mesh.positions.size())},
-                {"triangles", double(face.mesh.triangles.size())},
-                {"normals_from_file", face.normals_from_file ? 1.0 : 0.0},
-                {"maskle_vertices", double(maskle.vertex_count())},
-                {"maskle_triangles", double(maskle.triangles.size())},
-                {"joints", double(maskle.joint_count())}};
-    stages.push_back(r);
+    StageTimer st(stages, progress, "load");
+    FaceLoadOptions lo;
+    lo.mesh_name = a.mesh;
+    lo.node_name = a.node;
+    face = load_face(a.input, lo);
+    markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
+    maskle = load_maskle(maskle_path);
+    check_rig_write_options(face, maskle.joint_names, write_options);
+    st.count("vertices", double(face.mesh.positions.size()));
+    st.count("triangles", double(face.mesh.triangles.size()));
+    st.count("normals_from_file", face.normals_from_file ? 1.0 : 0.0);
+    st.count("maskle_vertices", double(maskle.vertex_count()));
+    st.count("maskle_triangles", double(maskle.triangles.size()));
+    st.count("joints", double(maskle.joint_count()));
   }
+  const nlohmann::ordered_json settings = settings_json(a, options);
   if (a.verbose) {
     std::fprintf(stderr, "maskle fit: input %s (mesh '%s', node %d), markers %s, maskle %s\n", a.input.c_str(),
                  face.mesh_name.c_str(), face.node, a.markers.c_str(), maskle_path.c_str());
-    std::fprintf(stderr,
-                 "settings: method=%s transfer=%s interpolation=%s shrink a=%g b=%g max_iterations=%d "
-                 "registration iterations=%d smoothing iterations=%d strength=%g threads=%s\n",
-                 a.method.c_str(), a.transfer.c_str(),
-                 options.transfer_options.interpolation == Interpolation::shepard ? "shepard" : "barycentric",
-                 options.shrink.a, options.shrink.b, options.shrink.max_iterations, options.registration.iterations,
-                 options.smooth.iterations, options.smooth.strength,
-                 a.threads > 0 ? std::to_string(a.threads).c_str() : "all");
+    std::fprintf(stderr, "settings: %s\n", settings_line(settings).c_str());
   }
   for (const std::string& w : face.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
 
-  FitResult result = fit_face(face, markers, maskle, options, progress);
+  FitResult result = fit_face(face.mesh, face.path, markers, maskle, options, progress);
   stages.insert(stages.end(), result.stages.begin(), result.stages.end());
   for (const std::string& w : result.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
 
-  auto tw = std::chrono::steady_clock::now();
-  if (progress) progress("write", 0.0);
-  const RigWriteReport written = write_rigged_face(face, result.rig, a.output, write_options);
-  if (progress) progress("write", 1.0);
-  if (!a.preview.empty()) {
-    PreviewOptions po;
-    po.result_file = a.output;
-    const std::string png = write_fit_preview(face, result, maskle, a.preview, po);
-    if (a.verbose) std::fprintf(stderr, "preview: %s\n", png.c_str());
+  RigWriteReport written;
+  {
+    StageTimer st(stages, progress, "write");
+    written = write_rigged_face(face, result.rig, a.output, write_options);
+    if (!a.preview.empty()) {
+      PreviewOptions po;
+      po.result_file = a.output;
+      const std::string png = write_fit_preview(face, result, maskle, a.preview, po);
+      if (a.verbose) std::fprintf(stderr, "preview: %s\n", png.c_str());
+    }
+    st.count("vertices", double(face.mesh.positions.size()));
+    st.count("joints", double(result.rig.joint_names.size()));
+    st.count("existing_skin_joints", double(face.skin_joint_names.size()));
+    st.count("dropped_influences", double(written.dropped_influences));
   }
   for (const std::string& w : written.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
   result.warnings.insert(result.warnings.end(), written.warnings.begin(), written.warnings.end());
-  {
-    StageReport r;
-    r.name = "write";
-    r.seconds = seconds_since(tw);
-    r.counts = {{"vertices", double(face.mesh.positions.size())}, {"joints", double(result.rig.joint_names.size())},
-                {"existing_skin_joints", double(face.skin_joint_names.size())},
-                {"dropped_influences", double(written.dropped_influences)}};
-    stages.push_back(r);
-  }
   const double total = seconds_since(t0);
   if (a.verbose) {
     print_stages(stages);
@@ -131,15 +155,7 @@ int run_fit(const FitArgs& a) {
     doc["markers"] = a.markers;
     doc["maskle"] = maskle_path;
     doc["output"] = a.output;
-    nlohmann::ordered_json s;
-    s["method"] = a.method;
-    s["transfer"] = a.transfer;
-    s["interpolation"] = options.transfer_options.interpolation == Interpolation::shepard ? "shepard" : "barycentric";
-    s["shrink"] = {{"a", options.shrink.a}, {"b", options.shrink.b}, {"max_iterations", options.shrink.max_iterations}};
-    s["registration_iterations"] = options.registration.iterations;
-    s["smoothing"] = {{"iterations", options.smooth.iterations}, {"strength", options.smooth.strength}};
-    s["threads"] = a.threads;
-    doc["settings"] = s;
+    doc["settings"] = settings;
     const Placement& p = result.placement;
     nlohmann::ordered_json pl;
     pl["scale"] = p.scale;
@@ -171,6 +187,8 @@ int run_fit(const FitArgs& a) {
 
 Command add_fit(CLI::App& root) {
   auto args = std::make_shared<FitArgs>();
+  const FitOptions d = fit_options_for(Method::maskle), paper = fit_options_for(Method::paper);
+  const auto dflt = [](double v) { return " (default " + number_text(v) + ")"; };
   CLI::App* c = root.add_subcommand("fit", "Rig a face: place, shrink and fit the Maskle, transfer its weights, write a skinned glTF");
   c->add_option("-i,--input", args->input, "Face to rig (.glb or .gltf)")->required()->group("Input");
   c->add_option("-m,--markers", args->markers, "Markers JSON: ten vertex indices (docs/formats.md)")->required()->group("Input");
@@ -191,16 +209,17 @@ Command add_fit(CLI::App& root) {
       ->check(CLI::IsMember({"maskle", "paper"}))->group("Algorithm");
   c->add_option("--transfer", args->transfer, "rays (Maskle weight transfer) or envelope (the baseline)")
       ->check(CLI::IsMember({"rays", "envelope"}))->group("Algorithm");
-  c->add_option("--smooth", args->smooth, "Weight smoothing iterations (default: 0, paper: 2)")
+  c->add_option("--smooth", args->smooth, "Weight smoothing iterations (default: " + number_text(d.smooth.iterations) +
+                                          ", paper: " + number_text(paper.smooth.iterations) + ")")
       ->check(CLI::Range(0, 1000))->group("Algorithm");
-  c->add_option("--max-iterations", args->max_iterations, "Bound of the shrinking iterations (default 2000)")
+  c->add_option("--max-iterations", args->max_iterations, "Bound of the shrinking iterations" + dflt(d.shrink.max_iterations))
       ->check(CLI::Range(0, 1000000))->group("Algorithm");
-  c->add_option("--reg-iterations", args->reg_iterations, "Registration rounds (default 30)")->check(CLI::Range(0, 1000))->group("Algorithm");
-  c->add_option("--reg-stiffness", args->reg_stiffness, "Registration stiffness of the first round (default 1e5)")->check(CLI::Range(0.0, 1e9))->group("Algorithm");
-  c->add_option("--reg-decay", args->reg_decay, "Registration stiffness factor per round (default 0.7)")->check(CLI::Range(0.0, 1.0))->group("Algorithm");
-  c->add_option("--reg-normal", args->reg_normal, "Registration: minimum normal agreement of a match (default 0.5)")->check(CLI::Range(-1.0, 1.0))->group("Algorithm");
-  c->add_option("--reg-feature", args->reg_feature, "Registration: weight of normals in matching, face-size units (default 0.3; 0 = closest point)")->check(CLI::Range(0.0, 100.0))->group("Algorithm");
-  c->add_option("--reg-feature-rounds", args->reg_feature_rounds, "Registration: rounds using feature-aware matching before closest point (default 30)")->check(CLI::Range(0, 1000))->group("Algorithm");
+  c->add_option("--reg-iterations", args->reg_iterations, "Registration rounds" + dflt(d.registration.iterations))->check(CLI::Range(0, 1000))->group("Algorithm");
+  c->add_option("--reg-stiffness", args->reg_stiffness, "Registration stiffness of the first round" + dflt(d.registration.stiffness))->check(CLI::Range(0.0, 1e9))->group("Algorithm");
+  c->add_option("--reg-decay", args->reg_decay, "Registration stiffness factor per round" + dflt(d.registration.stiffness_decay))->check(CLI::Range(0.0, 1.0))->group("Algorithm");
+  c->add_option("--reg-normal", args->reg_normal, "Registration: minimum normal agreement of a match" + dflt(d.registration.min_normal_dot))->check(CLI::Range(-1.0, 1.0))->group("Algorithm");
+  c->add_option("--reg-feature", args->reg_feature, "Registration: weight of normals in matching, face-size units (default " + number_text(d.registration.normal_weight) + "; 0 = closest point)")->check(CLI::Range(0.0, 100.0))->group("Algorithm");
+  c->add_option("--reg-feature-rounds", args->reg_feature_rounds, "Registration: rounds using feature-aware matching before closest point" + dflt(d.registration.feature_rounds))->check(CLI::Range(0, 1000))->group("Algorithm");
   c->add_option("-j,--threads", args->threads, "Worker threads (default: all cores); results do not depend on it")
       ->check(CLI::Range(0, 4096))->group("Performance");
   return {c, [args]() { return run_fit(*args); }};

@@ -1,6 +1,5 @@
 // maskle preview: a contact sheet of a rigged face (shaded, heatmaps, expressions; with --gold the
 // comparison and the weight profile), rendered on the CPU and written as PNG.
-#include <chrono>
 #include <cstdio>
 
 
@@ -16,37 +15,36 @@ namespace maskle::cli {
 namespace {
 
 struct PreviewArgs {
-  std::string input, output, gold, gold_weights, profile_bone = "lower_lip";
-  int tile = 256;
-  int columns = 4;
+  std::string input, output, gold, gold_weights, profile_bone = PreviewOptions{}.profile_bone;
+  int tile = PreviewOptions{}.tile;
+  int columns = PreviewOptions{}.columns;
   int threads = 0;
   bool verbose = false;
   bool quiet = false;
 };
-
-double seconds_since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
 
 int run_preview(const PreviewArgs& a) {
   auto threads = limit_threads(a.threads);
   if (same_file(a.input, a.output) || (!a.gold.empty() && same_file(a.gold, a.output)))
     throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs; choose another file");
   Progress progress = terminal_progress(!a.quiet && !a.verbose);
-  auto t0 = std::chrono::steady_clock::now();
-  if (progress) progress("load", 0.0);
-  SkinnedMesh gold;
+  std::vector<StageReport> stages;
+  SkinnedMesh gold, result;
   std::string f32 = a.gold_weights;
-  if (!a.gold.empty()) {
-    gold = load_skinned(a.gold);
-    // As compare does: the benchmark keeps the untruncated gold weights beside gold.glb.
-    f32 = gold_weights_for(a.gold, a.gold_weights);
-    if (!f32.empty()) use_gold_weights_f32(gold, f32);
-  } else if (!a.gold_weights.empty()) {
-    throw Error(ExitCode::usage, a.gold_weights, "--gold-weights", "needs --gold");
+  {
+    StageTimer st(stages, progress, "load");
+    if (!a.gold.empty()) {
+      gold = load_skinned(a.gold);
+      // As compare does: the benchmark keeps the untruncated gold weights beside gold.glb.
+      f32 = gold_weights_for(a.gold, a.gold_weights);
+      if (!f32.empty()) use_gold_weights_f32(gold, f32);
+    } else if (!a.gold_weights.empty()) {
+      throw Error(ExitCode::usage, a.gold_weights, "--gold-weights", "needs --gold");
+    }
+    result = load_skinned(a.input, a.gold.empty() ? 0u : uint32_t(gold.mesh.positions.size()));
+    st.count("vertices", double(result.mesh.positions.size()));
+    st.count("triangles", double(result.mesh.triangles.size()));
   }
-  SkinnedMesh result = load_skinned(a.input, a.gold.empty() ? 0u : uint32_t(gold.mesh.positions.size()));
-  const double load_s = seconds_since(t0);
 
   PreviewOptions o;
   o.tile = a.tile;
@@ -59,21 +57,20 @@ int run_preview(const PreviewArgs& a) {
                  a.input.c_str(), result.mesh.positions.size(), result.joint_names.size(),
                  a.gold.empty() ? "" : ", gold ", a.gold.c_str(), f32.empty() ? "" : ", gold weights ", f32.c_str(),
                  o.tile, o.columns, a.gold.empty() ? "" : ", profile ", a.gold.empty() ? "" : o.profile_bone.c_str());
-  auto t1 = std::chrono::steady_clock::now();
-  if (progress) progress("render", 0.0);
-  const Image sheet = render_preview_image(result, a.gold.empty() ? nullptr : &gold, nullptr, o);
-  const double render_s = seconds_since(t1);
-  auto t2 = std::chrono::steady_clock::now();
-  if (progress) progress("write", 0.0);
-  const std::string png = encode_png(sheet);
-  write_file_atomic(a.output, png);
-  if (progress) progress("write", 1.0);
-  if (a.verbose) {
-    std::fprintf(stderr, "load: vertices=%zu, triangles=%zu (%.3f s)\n", result.mesh.positions.size(),
-                 result.mesh.triangles.size(), load_s);
-    std::fprintf(stderr, "render: width=%d, height=%d (%.3f s)\n", sheet.width, sheet.height, render_s);
-    std::fprintf(stderr, "write: bytes=%zu (%.3f s)\n", png.size(), seconds_since(t2));
+  Image sheet;
+  {
+    StageTimer st(stages, progress, "render");
+    sheet = render_preview_image(result, a.gold.empty() ? nullptr : &gold, nullptr, o);
+    st.count("width", sheet.width);
+    st.count("height", sheet.height);
   }
+  {
+    StageTimer st(stages, progress, "write");
+    const std::string png = encode_png(sheet);
+    write_file_atomic(a.output, png);
+    st.count("bytes", double(png.size()));
+  }
+  if (a.verbose) print_stages(stages);
   return 0;
 }
 
@@ -92,10 +89,10 @@ Command add_preview(CLI::App& root) {
   c->add_option("-o,--output", args->output, "The contact sheet (PNG)")->required()->group("Output");
   c->add_flag("-v,--verbose", args->verbose, "Print the inputs, the settings and one line per stage")->group("Output");
   c->add_flag("-q,--quiet", args->quiet, "No progress line")->group("Output");
-  c->add_option("--tile", args->tile, "Size of one view in pixels, its label included (default 256)")
+  c->add_option("--tile", args->tile, "Size of one view in pixels, its label included (default " + std::to_string(args->tile) + ")")
       ->check(CLI::Range(64, 1024))->group("Sheet");
-  c->add_option("--columns", args->columns, "Views per row (default 4)")->check(CLI::Range(2, 8))->group("Sheet");
-  c->add_option("--profile-bone", args->profile_bone, "Bone of the weight profile with --gold (default lower_lip)")
+  c->add_option("--columns", args->columns, "Views per row (default " + std::to_string(args->columns) + ")")->check(CLI::Range(2, 8))->group("Sheet");
+  c->add_option("--profile-bone", args->profile_bone, "Bone of the weight profile with --gold (default " + args->profile_bone + ")")
       ->check(CLI::IsMember(facial_bone_names()))->group("Sheet");
   c->add_option("-j,--threads", args->threads, "Worker threads (default: all cores); the image does not depend on it")
       ->check(CLI::Range(0, 4096))->group("Performance");

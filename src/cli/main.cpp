@@ -78,6 +78,12 @@ nlohmann::ordered_json stages_json(const std::vector<StageReport>& stages) {
   return arr;
 }
 
+std::string number_text(double value) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", value);
+  return buf;
+}
+
 void write_json(const std::string& path, const nlohmann::ordered_json& doc) {
   write_file_atomic(path, doc.dump(2) + "\n");
 }
