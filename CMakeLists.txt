@@ -22,13 +22,13 @@ find_package(CLI11 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
 find_package(Threads REQUIRED)
-# Debian libdraco-dev 1.5.5: compressed input (src/draco_decode.cpp). Its libdraco.so also exports
+# Debian libdraco-dev 1.5.5: compressed input (src/gltf/draco_decode.cpp). Its libdraco.so also exports
 # the symbols of an older tinygltf it embeds, with another Model layout; the dynamic linker binds
 # every tinygltf call of the process to the library that comes first, so TinyGLTF::TinyGLTF must
 # precede draco::draco in every link line (maskle_core below, tests/CMakeLists.txt); otherwise
 # loading any glTF crashes.
 find_package(draco CONFIG REQUIRED)
-find_package(meshoptimizer CONFIG REQUIRED)  # Debian libmeshoptimizer-dev 0.18 (src/meshopt_decode.cpp)
+find_package(meshoptimizer CONFIG REQUIRED)  # Debian libmeshoptimizer-dev 0.18 (src/gltf/meshopt_decode.cpp)
 
 # ---- the core library -------------------------------------------------------------------------
 add_library(maskle_core STATIC
@@ -37,9 +37,18 @@ add_library(maskle_core STATIC
   src/mesh.cpp
   src/markers.cpp
   src/maskle_asset.cpp
-  src/gltf_io.cpp
-  src/draco_decode.cpp
-  src/meshopt_decode.cpp
+  src/gltf/parse.cpp
+  src/gltf/decompress.cpp
+  src/gltf/draco_decode.cpp
+  src/gltf/meshopt_decode.cpp
+  src/gltf/node.cpp
+  src/gltf/accessor.cpp
+  src/gltf/geometry.cpp
+  src/gltf/skin.cpp
+  src/gltf/read_face.cpp
+  src/gltf/write.cpp
+  src/gltf/rig_merge.cpp
+  src/gltf/maskle_format.cpp
   src/raycast.cpp
   src/spatial.cpp
   src/placement.cpp

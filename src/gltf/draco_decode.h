@@ -1,6 +1,6 @@
-// Draco adapter (private to the core library; the only file that sees Draco is src/draco_decode.cpp):
+// Draco adapter (private to the core library; the only file that sees Draco is src/gltf/draco_decode.cpp):
 // decodes the compressed bufferView of a KHR_draco_mesh_compression primitive into plain arrays
-// in the layout the primitive's accessors declare. gltf_io.cpp turns them into plain accessors.
+// in the layout the primitive's accessors declare. decompress.cpp turns them into plain accessors.
 #pragma once
 #include <cstddef>
 #include <cstdint>

@@ -1,5 +1,5 @@
 // Draco adapter: the only file of maskle that sees Draco (Debian's libdraco-dev 1.5.5). See
-// src/draco_decode.h; the glTF side (KHR_draco_mesh_compression) is in gltf_io.cpp.
+// draco_decode.h; the glTF side (KHR_draco_mesh_compression) is in decompress.cpp.
 #include "draco_decode.h"
 
 #include <cstring>

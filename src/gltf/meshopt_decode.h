@@ -1,6 +1,6 @@
 // meshoptimizer adapter (private to the core library; the only file that sees meshoptimizer is
-// src/meshopt_decode.cpp): decodes the compressed data of an EXT_meshopt_compression /
-// KHR_meshopt_compression bufferView. gltf_io.cpp reads the extension and places the result.
+// src/gltf/meshopt_decode.cpp): decodes the compressed data of an EXT_meshopt_compression /
+// KHR_meshopt_compression bufferView. decompress.cpp reads the extension and places the result.
 #pragma once
 #include <cstddef>
 #include <string>

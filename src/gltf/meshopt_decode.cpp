@@ -1,5 +1,5 @@
 // meshoptimizer adapter: the only file of maskle that sees meshoptimizer (Debian's
-// libmeshoptimizer-dev 0.18). See src/meshopt_decode.h; the glTF side is in gltf_io.cpp.
+// libmeshoptimizer-dev 0.18). See meshopt_decode.h; the glTF side is in decompress.cpp.
 // The library asserts on bad arguments, so every argument rule is checked here first; the
 // decoders themselves bound-check the data and return an error code for corrupt input.
 #include "meshopt_decode.h"

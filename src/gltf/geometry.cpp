@@ -1,0 +1,124 @@
+// Mesh geometry: the triangle primitives of a mesh (lists, strips and fans) read through their
+// accessors and concatenated in primitive order into one TriMesh in world space, with the file's
+// normals where every one of them is usable and computed smooth normals otherwise.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <glm/gtc/matrix_inverse.hpp>
+#include <glm/mat3x3.hpp>
+
+#include "maskle/error.h"
+#include "model.h"
+
+namespace maskle {
+namespace gltf {
+
+// Triangle list of a primitive (3.7.2.1 topology types); strips and fans are converted, their
+// degenerate (stitching) triangles dropped.
+std::vector<glm::uvec3> assemble_triangles(const std::vector<uint32_t>& idx, int mode, const std::string& file,
+                                           const std::string& field) {
+  std::vector<glm::uvec3> tris;
+  if (mode == TINYGLTF_MODE_TRIANGLES) {
+    if (idx.size() % 3 != 0) throw input_error(file, field, "TRIANGLES with an index count that is not a multiple of 3");
+    for (size_t i = 0; i + 2 < idx.size(); i += 3) tris.push_back({idx[i], idx[i + 1], idx[i + 2]});
+    return tris;
+  }
+  for (size_t i = 0; i + 2 < idx.size(); ++i) {
+    glm::uvec3 t = mode == TINYGLTF_MODE_TRIANGLE_STRIP
+                       ? (i % 2 == 0 ? glm::uvec3(idx[i], idx[i + 1], idx[i + 2]) : glm::uvec3(idx[i + 1], idx[i], idx[i + 2]))
+                       : glm::uvec3(idx[i + 1], idx[i + 2], idx[0]);
+    if (t.x != t.y && t.y != t.z && t.x != t.z) tris.push_back(t);
+  }
+  return tris;
+}
+
+int position_accessor(const tinygltf::Primitive& p) {
+  auto it = p.attributes.find("POSITION");
+  return it == p.attributes.end() ? -1 : it->second;
+}
+
+namespace {
+
+// Number of vertices the face mesh gets from a primitive (0 for points, lines, no POSITION).
+size_t triangle_vertex_count(const Model& m, const tinygltf::Primitive& p) {
+  int pos = position_accessor(p);
+  if (!is_triangle_mode(p.mode) || pos < 0 || size_t(pos) >= m.accessors.size()) return 0;
+  return m.accessors[size_t(pos)].count;
+}
+
+}  // namespace
+
+size_t mesh_vertex_count(const Model& m, int mesh) {
+  size_t n = 0;
+  for (const tinygltf::Primitive& p : m.meshes[size_t(mesh)].primitives) n += triangle_vertex_count(m, p);
+  return n;
+}
+
+Geometry read_geometry(const Model& m, int mesh_index, const glm::dmat4& world, const std::string& file) {
+  const tinygltf::Mesh& mesh = m.meshes[size_t(mesh_index)];
+  const glm::dmat3 normal_matrix = glm::inverseTranspose(glm::dmat3(world));
+  Geometry g;
+  g.offsets.push_back(0);
+  bool all_normals = true;
+  for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
+    const tinygltf::Primitive& prim = mesh.primitives[pi];
+    const std::string pfield = primitive_field(mesh_index, int(pi));
+    if (!is_triangle_mode(prim.mode) || position_accessor(prim) < 0) {
+      g.offsets.push_back(g.offsets.back());
+      continue;
+    }
+    const int pos_index = position_accessor(prim);
+    const AccessorValues pos = read_accessor(m, pos_index, {TINYGLTF_TYPE_VEC3}, file);
+    const uint32_t base = uint32_t(g.mesh.positions.size());
+    for (size_t v = 0; v < pos.count; ++v) {
+      glm::dvec3 p(pos.at(v, 0), pos.at(v, 1), pos.at(v, 2));
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+        throw input_error(file, indexed("accessors", size_t(pos_index)),
+                          "non-finite POSITION at vertex " + std::to_string(v) + " (" + pfield + ")");
+      g.mesh.positions.push_back(glm::vec3(glm::dvec3(world * glm::dvec4(p, 1.0))));
+    }
+    // NORMAL: used when present, finite and non-zero everywhere (else recomputed below).
+    auto nit = prim.attributes.find("NORMAL");
+    if (all_normals && nit != prim.attributes.end()) {
+      const AccessorValues nor = read_accessor(m, nit->second, {TINYGLTF_TYPE_VEC3}, file);
+      if (nor.count != pos.count)
+        throw input_error(file, indexed("accessors", size_t(nit->second)), "NORMAL count differs from POSITION count");
+      for (size_t v = 0; v < nor.count && all_normals; ++v) {
+        glm::dvec3 n = normal_matrix * glm::dvec3(nor.at(v, 0), nor.at(v, 1), nor.at(v, 2));
+        double len = glm::length(n);
+        all_normals = std::isfinite(len) && len > 1e-12;
+        if (all_normals) g.mesh.normals.push_back(glm::vec3(n / len));
+      }
+    } else {
+      all_normals = false;
+    }
+    std::vector<uint32_t> idx;
+    if (prim.indices >= 0) {
+      const AccessorValues iv = read_accessor(m, prim.indices, {TINYGLTF_TYPE_SCALAR}, file);
+      const int ct = m.accessors[size_t(prim.indices)].componentType;
+      if (ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+          ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
+        throw input_error(file, indexed("accessors", size_t(prim.indices)), "indices must be unsigned integers");
+      idx.reserve(iv.count);
+      for (double d : iv.values) {
+        if (d >= double(pos.count))
+          throw input_error(file, indexed("accessors", size_t(prim.indices)),
+                            "index " + std::to_string(uint64_t(d)) + " out of range (" + pfield + " has " +
+                                std::to_string(pos.count) + " vertices)");
+        idx.push_back(uint32_t(d));
+      }
+    } else {
+      for (size_t v = 0; v < pos.count; ++v) idx.push_back(uint32_t(v));
+    }
+    for (const glm::uvec3& t : assemble_triangles(idx, prim.mode, file, pfield))
+      g.mesh.triangles.push_back(t + glm::uvec3(base));
+    g.offsets.push_back(uint32_t(g.mesh.positions.size()));
+  }
+  g.normals_from_file = all_normals && !g.mesh.positions.empty();
+  if (!g.normals_from_file) g.mesh.normals = vertex_normals(g.mesh.positions, g.mesh.triangles);
+  return g;
+}
+
+}  // namespace gltf
+}  // namespace maskle
