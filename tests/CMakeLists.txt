@@ -5,7 +5,13 @@ add_executable(maskle_tests
   mesh_test.cpp
   markers_test.cpp
   maskle_asset_test.cpp
-  gltf_io_test.cpp
+  gltf_parse_test.cpp
+  gltf_read_face_test.cpp
+  gltf_compressed_test.cpp
+  gltf_write_test.cpp
+  gltf_rig_merge_test.cpp
+  gltf_maskle_format_test.cpp
+  gltf_bench_test.cpp
   raycast_test.cpp
   spatial_test.cpp
   placement_test.cpp
@@ -20,7 +26,7 @@ add_executable(maskle_tests
   batch_test.cpp
   preview_test.cpp
 )
-# Draco's and meshoptimizer's encoders make the compressed inputs of gltf_io_test.cpp. TinyGLTF
+# Draco's and meshoptimizer's encoders make the compressed inputs of gltf_compressed_test.cpp. TinyGLTF
 # before draco: Debian's libdraco.so also exports tinygltf symbols (its own, older copy), and the
 # library first in the link line provides them to the whole process (see CMakeLists.txt).
 target_link_libraries(maskle_tests PRIVATE maskle::core GTest::gtest GTest::gtest_main
