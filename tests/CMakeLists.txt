@@ -1,6 +1,14 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The benchmark cases (faces + gold rigs; not in this repository), by default beside the checkout.
+# Every test target below gets it as the macro MASKLE_BENCH_DIR (tests/helpers.h bench_dir(): the
+# environment variable of the same name overrides it), the e2e scripts as the environment variable
+# (set on their tests below). Tests and scripts that need the cases skip with a message when absent.
+set(MASKLE_BENCH_DIR "${PROJECT_SOURCE_DIR}/../shared/bench" CACHE PATH
+    "Benchmark cases (faces + gold rigs); what needs them is skipped when absent")
+add_compile_definitions(MASKLE_BENCH_DIR="${MASKLE_BENCH_DIR}")
+
 add_executable(maskle_tests
   mesh_test.cpp
   markers_test.cpp
@@ -15,6 +23,8 @@ add_executable(maskle_tests
   smooth_test.cpp
   skin_weights_test.cpp
   envelope_test.cpp
+  bones_test.cpp
+  bake_test.cpp
   fit_test.cpp
   compare_test.cpp
   batch_test.cpp
@@ -46,3 +56,6 @@ set_tests_properties(e2e_robust PROPERTIES TIMEOUT 600)
 # Compressed input: the example face re-encoded by gltf-transform (Draco, meshopt), fitted, validated, compared.
 add_test(NAME e2e_codec COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/codec_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_codec PROPERTIES TIMEOUT 600)
+# The scripts find the benchmark cases through the environment (tests/e2e/lib.sh).
+set_tests_properties(e2e_cli e2e_clients e2e_batch e2e_robust e2e_codec PROPERTIES
+                     ENVIRONMENT "MASKLE_BENCH_DIR=${MASKLE_BENCH_DIR}")

@@ -1,4 +1,4 @@
-// The pipeline on the bundled example faces (CC0, from ../shared/bench/cases).
+// The pipeline on the bundled example faces (CC0, copies of benchmark cases: MASKLE_BENCH_DIR/cases).
 #include "maskle/fit.h"
 
 #include <algorithm>

@@ -1,7 +1,10 @@
 // Small meshes made in code for the unit tests (pmp tests/helpers.h style).
 #pragma once
 #include <cmath>
+#include <cstdlib>
 #include <map>
+#include <random>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -65,6 +68,32 @@ inline TriMesh icosphere(int levels, float radius = 1.0f, glm::vec3 centre = glm
   m.triangles = f;
   m.normals = vertex_normals(m.positions, m.triangles);
   return m;
+}
+
+// n unit vectors uniformly distributed on the sphere (normalised Gaussian triples), the same for
+// the same seed.
+inline std::vector<glm::vec3> random_directions(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(0.0f, 1.0f);
+  std::vector<glm::vec3> d;
+  while (int(d.size()) < n) {
+    glm::vec3 v(g(rng), g(rng), g(rng));
+    if (glm::length(v) > 1e-3f) d.push_back(glm::normalize(v));
+  }
+  return d;
+}
+
+// The benchmark cases' folder (cases/<case>/face.glb, markers.json, gold.glb, ...; not in this
+// repository): the environment variable MASKLE_BENCH_DIR, else the CMake cache variable of the
+// same name (tests/CMakeLists.txt, default ../shared/bench beside the checkout), else "".
+// Tests that need it skip (GTEST_SKIP) when the folder is absent.
+inline std::string bench_dir() {
+  if (const char* env = std::getenv("MASKLE_BENCH_DIR")) return env;
+#ifdef MASKLE_BENCH_DIR
+  return MASKLE_BENCH_DIR;
+#else
+  return "";
+#endif
 }
 
 }  // namespace maskle::test

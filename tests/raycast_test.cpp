@@ -38,21 +38,10 @@ void expect_valid_barycentric(const RayHit& h, const char* what) {
   }
 }
 
-std::vector<glm::vec3> random_directions(int n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<float> g(0.0f, 1.0f);
-  std::vector<glm::vec3> d;
-  while (int(d.size()) < n) {
-    glm::vec3 v(g(rng), g(rng), g(rng));
-    if (glm::length(v) > 1e-3f) d.push_back(glm::normalize(v));
-  }
-  return d;
-}
-
 TEST(RayCaster, HitsSphereFromOutside) {
   const TriMesh& m = sphere();
   RayCaster rc(m.positions, m.triangles);
-  for (const glm::vec3& d : random_directions(200, 1)) {
+  for (const glm::vec3& d : test::random_directions(200, 1)) {
     const glm::vec3 origin = 3.0f * d;
     RayHit h = rc.intersect(origin, -d, 0.0f, 100.0f);
     ASSERT_TRUE(h.hit) << "ray from outside towards the centre must hit";
@@ -73,7 +62,7 @@ TEST(RayCaster, HitsSphereFromOutside) {
 TEST(RayCaster, HitsSphereFromInside) {
   const TriMesh& m = sphere();
   RayCaster rc(m.positions, m.triangles);
-  for (const glm::vec3& d : random_directions(200, 2)) {
+  for (const glm::vec3& d : test::random_directions(200, 2)) {
     RayHit h = rc.intersect(glm::vec3(0.0f), d, 0.0f, 10.0f);
     ASSERT_TRUE(h.hit) << "ray from the centre must hit";
     EXPECT_NEAR(h.t, 1.0f, kSphereTol) << "unit radius";
@@ -192,7 +181,7 @@ TEST(RayCaster, ConcurrentQueriesMatchSingleThread) {
   RayCaster rc(m.positions, m.triangles);
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(-1.5f, 1.5f);
-  const auto dirs = random_directions(4000, 8);
+  const auto dirs = test::random_directions(4000, 8);
   std::vector<glm::vec3> origins;
   for (size_t i = 0; i < dirs.size(); ++i) origins.push_back({u(rng), u(rng), u(rng)});
 

@@ -42,17 +42,6 @@ void expect_valid_barycentric(const ClosestPoint& c, const char* what) {
   }
 }
 
-std::vector<glm::vec3> random_directions(int n, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<float> g(0.0f, 1.0f);
-  std::vector<glm::vec3> d;
-  while (int(d.size()) < n) {
-    glm::vec3 v(g(rng), g(rng), g(rng));
-    if (glm::length(v) > 1e-3f) d.push_back(glm::normalize(v));
-  }
-  return d;
-}
-
 TEST(TriangleTree, TriangleAgainstPlane) {
   TriangleTree tree(plane().positions, plane().triangles);
   ASSERT_FALSE(tree.empty()) << "grid has triangles";
@@ -89,7 +78,7 @@ TEST(TriangleTree, DegenerateQueryTriangles) {
 TEST(TriangleTree, SegmentFirstCrossingOnSphere) {
   const TriMesh& m = sphere();
   TriangleTree tree(m.positions, m.triangles);
-  for (const glm::vec3& d : random_directions(100, 3)) {
+  for (const glm::vec3& d : test::random_directions(100, 3)) {
     float t = -1.0f;
     ASSERT_TRUE(tree.intersects_segment(-3.0f * d, 3.0f * d, &t)) << "a diameter segment crosses the sphere";
     EXPECT_NEAR(t, 2.0f / 6.0f, kSphereTol / 6.0f) << "first crossing is the near side (enters at distance 2 of 6)";
@@ -122,7 +111,7 @@ TEST(TriangleTree, SegmentOnPlane) {
 TEST(TriangleTree, ClosestPointOnSphere) {
   const TriMesh& m = sphere();
   TriangleTree tree(m.positions, m.triangles);
-  for (const glm::vec3& d : random_directions(200, 4)) {
+  for (const glm::vec3& d : test::random_directions(200, 4)) {
     for (float r : {2.0f, 0.5f}) {
       const char* where = r > 1 ? "outside" : "inside";
       const ClosestPoint c = tree.closest(r * d);
