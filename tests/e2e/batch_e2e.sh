@@ -58,37 +58,8 @@ manifest "$tmp/j1"
 run 6 "-j1: a failed character exits 6" -- "$bin" batch "$tmp/j1/manifest.json" -j 1 --summary "$tmp/j1/summary.json"
 cp "$tmp/out" "$tmp/j1/table"
 cp "$tmp/err" "$tmp/j1/stderr"
-check "-j1: summary statuses, reasons and scores" "$tmp/j1/summary.json" "
-assert(s.characters.length === 4, 'characters ' + s.characters.length);
-assert(s.characters.map((c) => c.index).join() === '0,1,2,3', 'manifest order');
-assert(s.manifest_entries === 4 && s.shard === '1/1' && s.jobs === 1 && s.method === 'maskle', 'header');
-assert(s.max_mean === null, 'no gate');
-assert(s.exit_code === 6, 'exit_code ' + s.exit_code);
-const t = s.totals;
-assert(t.characters === 4 && t.ok === 3 && t.failed === 1 && t.skipped === 0 && t.missing === 0, 'totals ' + JSON.stringify(t));
-for (const n of ['neutral', 'caricature', 'copy']) {
-  const c = by(n);
-  assert(c.status === 'ok' && c.reason === '' && c.exit_code === 0, n + ' ' + JSON.stringify(c));
-  assert(c.vertices === 4491, n + ' vertices ' + c.vertices);
-  const st = c.stages.map((x) => x.name);
-  for (const x of ['load', 'registration', 'transfer', 'skin', 'write'])
-    assert(st.includes(x), n + ' lacks stage ' + x);
-  assert(c.total_seconds > 0, n + ' total_seconds');
-}
-for (const n of ['neutral', 'caricature']) {
-  const sc = by(n).score;
-  assert(sc && sc.case_mean >= 0 && sc.case_mean < 5 && sc.scored_vertices > 1000, n + ' score ' + JSON.stringify(sc));
-  assert(by(n).stages.some((x) => x.name === 'compare'), n + ' compare stage');
-}
-assert(by('caricature').score.case_mean < 2.0, 'caricature under 2% like compare');
-assert(by('copy').score === null && by('copy').gold === null, 'copy has no gold and no score');
-assert(by('caricature').maskle.endsWith('maskles/default.glb'), 'explicit maskle');
-assert(by('neutral').maskle.endsWith('default.glb'), 'the default Maskle is recorded');
-const b = by('broken');
-assert(b.status === 'failed' && b.exit_code === 2, 'broken ' + JSON.stringify(b));
-assert(b.reason.includes('no/such/face.glb') && !b.reason.includes('\n'), 'broken reason: ' + b.reason);
-assert(b.score === null, 'broken is not scored');
-assert(by('neutral').output === '$tmp/j1/out/neutral.glb', 'outputs relative to the manifest: ' + by('neutral').output);"
+if node "$here/batch_check.js" "$tmp/j1/summary.json" "$tmp/j1" >"$tmp/js" 2>&1; then pass "-j1: summary statuses, reasons and scores"
+else fail "-j1: summary statuses, reasons and scores: $(grep -m1 -i error "$tmp/js" || head -3 "$tmp/js")"; fi
 [ -f "$tmp/j1/out/neutral.glb" ] && [ -f "$tmp/j1/out/copy.gltf" ] && [ -f "$tmp/j1/out/copy.bin" ] &&
   pass "-j1: outputs written, out/ created, .gltf has its .bin" || fail "-j1: outputs missing: $(ls "$tmp/j1/out" 2>&1)"
 [ ! -e "$tmp/j1/out/broken.glb" ] && pass "-j1: no output for the broken entry" || fail "-j1: broken.glb exists"

@@ -46,19 +46,7 @@ fi
 
 # ... and a rig whose jaw weights the upper lip (the jaw and upper_lip joints' names swapped).
 if [ -f "$tmp/mh_neutral.glb" ]; then
-  node -e '
-const fs = require("fs");
-const b = fs.readFileSync(process.argv[1]);
-const len = b.readUInt32LE(12);
-const j = JSON.parse(b.subarray(20, 20 + len));
-for (const n of j.nodes) n.name = n.name === "jaw" ? "upper_lip" : n.name === "upper_lip" ? "jaw" : n.name;
-let js = Buffer.from(JSON.stringify(j));
-js = Buffer.concat([js, Buffer.alloc((4 - (js.length % 4)) % 4, 0x20)]);
-const bin = b.subarray(20 + len);
-const head = Buffer.alloc(20);
-head.writeUInt32LE(0x46546c67, 0); head.writeUInt32LE(2, 4); head.writeUInt32LE(20 + js.length + bin.length, 8);
-head.writeUInt32LE(js.length, 12); head.writeUInt32LE(0x4e4f534a, 16);
-fs.writeFileSync(process.argv[2], Buffer.concat([head, js, bin]));' "$tmp/mh_neutral.glb" "$tmp/swapped.glb"
+  node "$here/swap_joint_names.js" "$tmp/mh_neutral.glb" "$tmp/swapped.glb" jaw upper_lip
   if node "$here/threejs_check.mjs" "$tmp/swapped.glb" "$ex/markers.json" >"$tmp/three.out" 2>&1; then
     fail "three.js check accepted a rig whose jaw moves the upper lip"
   else

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# End-to-end robustness tests of `maskle fit` (issue 6, docs/robustness.md): real-world glTF
+# End-to-end robustness tests of `maskle fit` (docs/robustness.md): real-world glTF
 # variety made here from the bundled example face (external .bin + image, data URIs, centimetres,
 # millimetres with a rotation, an eyeball mesh, a body skin), bad input (one line naming the file
 # and the field, the documented exit code, no output; compressed input: codec_e2e.sh) and faults
@@ -8,220 +8,10 @@ set -uo pipefail
 source "$(dirname "$0")/lib.sh"
 ex=$root/examples/mh_neutral
 fit() { "$bin" fit -q "$@"; }
+check() { node "$here/robust_check.js" "$@"; }
 
-# expect CODE NAME PATTERN -- command...: exit code, one stderr line containing PATTERN, no x.glb.
-expect() {
-  local code=$1 name=$2 pattern=$3
-  shift 4
-  rm -f "$tmp/x.glb"
-  "$@" >"$tmp/out" 2>"$tmp/err"
-  local rc=$?
-  if [ "$rc" != "$code" ]; then fail "$name: exit $rc, expected $code ($(head -c 300 "$tmp/err"))"; return; fi
-  if [ -n "$pattern" ] && ! grep -q -- "$pattern" "$tmp/err"; then fail "$name: stderr lacks '$pattern': $(cat "$tmp/err")"; return; fi
-  if [ "$code" != 0 ] && [ "$(grep -c . "$tmp/err")" != 1 ]; then fail "$name: error is not one line: $(cat "$tmp/err")"; return; fi
-  if [ "$code" != 0 ] && [ -e "$tmp/x.glb" ]; then fail "$name: an output was written"; return; fi
-  pass "$name"
-}
-
-# --- the crafted inputs (node: read the example GLB, write variants) ----------------------------
-cat >"$tmp/craft.js" <<'JS'
-const fs = require('fs'), path = require('path');
-const [src, maskleSrc, out] = process.argv.slice(2);
-function readGlb(f) {
-  const b = fs.readFileSync(f), jl = b.readUInt32LE(12);
-  const doc = JSON.parse(b.subarray(20, 20 + jl).toString());
-  const bl = b.readUInt32LE(20 + jl);
-  return {doc, bin: Buffer.from(b.subarray(28 + jl, 28 + jl + bl))};
-}
-function glb(doc, bin) {
-  doc = JSON.parse(JSON.stringify(doc));
-  doc.buffers = [{byteLength: bin.length}];
-  let j = Buffer.from(JSON.stringify(doc));
-  j = Buffer.concat([j, Buffer.alloc((4 - j.length % 4) % 4, 0x20)]);
-  const b = Buffer.concat([bin, Buffer.alloc((4 - bin.length % 4) % 4)]);
-  const h = Buffer.alloc(28);
-  h.write('glTF', 0); h.writeUInt32LE(2, 4); h.writeUInt32LE(28 + j.length + b.length, 8);
-  h.writeUInt32LE(j.length, 12); h.write('JSON', 16);
-  const bh = Buffer.alloc(8); bh.writeUInt32LE(b.length, 0); bh.write('BIN\0', 4);
-  return Buffer.concat([h.subarray(0, 20), j, bh, b]);
-}
-const w = (name, data) => fs.writeFileSync(path.join(out, name), data);
-const clone = (x) => JSON.parse(JSON.stringify(x));
-const face = readGlb(src);
-const V = face.doc.accessors[0].count;
-function append(f, buf) {  // a bufferView at the end of the BIN chunk
-  const pad = (4 - f.bin.length % 4) % 4;
-  f.bin = Buffer.concat([f.bin, Buffer.alloc(pad), buf]);
-  f.doc.bufferViews.push({buffer: 0, byteOffset: f.bin.length - buf.length, byteLength: buf.length});
-  return f.doc.bufferViews.length - 1;
-}
-const png = Buffer.from('iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAIAAACQd1PeAAAADElEQVR4nGP4z8AAAAMBAQDJ/pLvAAAAAElFTkSuQmCC', 'base64');
-
-// .gltf with an external .bin and an external texture (with TEXCOORD_0).
-{
-  const f = {doc: clone(face.doc), bin: Buffer.from(face.bin)};
-  const uv = append(f, Buffer.alloc(V * 8));
-  f.doc.accessors.push({bufferView: uv, componentType: 5126, count: V, type: 'VEC2'});
-  f.doc.meshes[0].primitives[0].attributes.TEXCOORD_0 = f.doc.accessors.length - 1;
-  f.doc.meshes[0].primitives[0].material = 0;
-  f.doc.images = [{uri: 'skin.png'}];
-  f.doc.textures = [{source: 0}];
-  f.doc.materials = [{name: 'skin', pbrMetallicRoughness: {baseColorTexture: {index: 0}}}];
-  f.doc.buffers = [{byteLength: f.bin.length, uri: 'external.bin'}];
-  w('external.gltf', JSON.stringify(f.doc, null, 1)); w('external.bin', f.bin); w('skin.png', png);
-  f.doc.buffers = [{byteLength: f.bin.length, uri: 'data:application/octet-stream;base64,' + f.bin.toString('base64')}];
-  f.doc.images = [{uri: 'data:image/png;base64,' + png.toString('base64')}];
-  w('datauri.gltf', JSON.stringify(f.doc));
-}
-// Centimetres (a parent node scaled by 100) and millimetres (vertices x 1000, node rotated 30 deg about Y).
-{
-  const d = clone(face.doc);
-  d.nodes.push({name: 'cm', scale: [100, 100, 100], children: [0]});
-  d.scenes[0].nodes = [1];
-  w('cm.glb', glb(d, face.bin));
-  const bin = Buffer.from(face.bin), d2 = clone(face.doc), a = d2.accessors[0];
-  for (let i = 0; i < V * 3; ++i) bin.writeFloatLE(bin.readFloatLE(i * 4) * 1000, i * 4);
-  a.min = a.min.map((x) => x * 1000); a.max = a.max.map((x) => x * 1000);
-  const s = Math.sin(Math.PI / 12), c = Math.cos(Math.PI / 12);
-  d2.nodes[0].rotation = [0, s, 0, c];
-  w('mm.glb', glb(d2, bin));
-}
-// An eyeball (an octahedron, radius 12 mm) in front of the left eye, teeth (a box 36 x 8 x 6 mm
-// just behind the lips' slit) and a tongue (a flat octahedron behind the teeth): separate meshes
-// where the mask goes.
-{
-  const f = {doc: clone(face.doc), bin: Buffer.from(face.bin)};
-  const m = JSON.parse(fs.readFileSync(path.join(path.dirname(src), 'markers.json'))).markers;
-  const p = (i) => [0, 1, 2].map((k) => face.bin.readFloatLE((i * 3 + k) * 4));
-  const mid = (a, b) => a.map((x, k) => (x + b[k]) / 2);
-  const add_mesh = (name, vs, tris, translation) => {
-    const pos = Buffer.alloc(vs.length * 12);
-    vs.forEach((v, i) => v.forEach((x, k) => pos.writeFloatLE(x, (i * 3 + k) * 4)));
-    const idx = Buffer.alloc(tris.length * 2);
-    tris.forEach((t, i) => idx.writeUInt16LE(t, i * 2));
-    const pv = append(f, pos), iv = append(f, idx);
-    const lo = [0, 1, 2].map((k) => Math.min(...vs.map((v) => Math.fround(v[k]))));
-    const hi = [0, 1, 2].map((k) => Math.max(...vs.map((v) => Math.fround(v[k]))));
-    f.doc.accessors.push({bufferView: pv, componentType: 5126, count: vs.length, type: 'VEC3', min: lo, max: hi});
-    f.doc.accessors.push({bufferView: iv, componentType: 5123, count: tris.length, type: 'SCALAR'});
-    const n = f.doc.accessors.length;
-    f.doc.meshes.push({name, primitives: [{attributes: {POSITION: n - 2}, indices: n - 1}]});
-    f.doc.nodes.push({name, mesh: f.doc.meshes.length - 1, translation});
-    f.doc.scenes[0].nodes.push(f.doc.nodes.length - 1);
-  };
-  const octahedron = (rx, ry, rz) => [[rx, 0, 0], [-rx, 0, 0], [0, ry, 0], [0, -ry, 0], [0, 0, rz], [0, 0, -rz]];
-  const octa_tris = [0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5];
-  const eye = mid(p(m.eye_left_inner), p(m.eye_left_outer));
-  add_mesh('eye_L', octahedron(0.012, 0.012, 0.012), octa_tris, [eye[0], eye[1], eye[2] + 0.004]);
-  const slit = mid(p(m.upper_lip_bottom), p(m.lower_lip_top));
-  const [bx, by, bz] = [0.018, 0.004, 0.003];
-  const box = [];
-  for (let i = 0; i < 8; ++i) box.push([i & 1 ? bx : -bx, i & 2 ? by : -by, i & 4 ? bz : -bz]);
-  const box_tris = [0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1, 3, 5, 3, 7, 5];
-  add_mesh('teeth', box, box_tris, [slit[0], slit[1], slit[2] - 0.006]);
-  add_mesh('tongue', octahedron(0.016, 0.003, 0.014), octa_tris, [slit[0], slit[1] - 0.006, slit[2] - 0.022]);
-  w('eye.glb', glb(f.doc, f.bin));
-}
-// The face skinned to a body: spine (0, 0.4, 0) -> head (0, 0.6, 0); every vertex 0.8 head 0.2 spine.
-{
-  const f = {doc: clone(face.doc), bin: Buffer.from(face.bin)};
-  const j = Buffer.alloc(V * 4), wt = Buffer.alloc(V * 16);
-  for (let v = 0; v < V; ++v) { j[v * 4] = 1; wt.writeFloatLE(0.8, v * 16); wt.writeFloatLE(0.2, v * 16 + 4); }
-  const ibm = Buffer.alloc(2 * 64);
-  [[0, -0.4, 0], [0, -0.6, 0]].forEach((t, k) => {
-    [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, t[0], t[1], t[2], 1].forEach((x, i) => ibm.writeFloatLE(x, k * 64 + i * 4));
-  });
-  const jv = append(f, j), wv = append(f, wt), bv = append(f, ibm);
-  f.doc.accessors.push({bufferView: jv, componentType: 5121, count: V, type: 'VEC4'});
-  f.doc.accessors.push({bufferView: wv, componentType: 5126, count: V, type: 'VEC4'});
-  f.doc.accessors.push({bufferView: bv, componentType: 5126, count: 2, type: 'MAT4'});
-  const n = f.doc.accessors.length;
-  Object.assign(f.doc.meshes[0].primitives[0].attributes, {JOINTS_0: n - 3, WEIGHTS_0: n - 2});
-  f.doc.nodes[0].skin = 0;
-  f.doc.nodes.push({name: 'spine', translation: [0, 0.4, 0], children: [2]}, {name: 'head', translation: [0, 0.2, 0]});
-  f.doc.scenes[0].nodes.push(1);
-  f.doc.skins = [{joints: [1, 2], inverseBindMatrices: n - 1, skeleton: 1}];
-  w('skinned.glb', glb(f.doc, f.bin));
-}
-// Draco extension over uncompressed data, NaN, accessor out of range, JSON syntax error, corrupt GLB.
-{
-  const d = clone(face.doc);
-  d.extensionsUsed = d.extensionsRequired = ['KHR_draco_mesh_compression'];
-  d.meshes[0].primitives[0].extensions = {KHR_draco_mesh_compression: {bufferView: 0, attributes: {POSITION: 0}}};
-  w('draco.glb', glb(d, face.bin));
-  const nan = Buffer.from(face.bin);
-  nan.writeFloatLE(NaN, 100 * 12 + 4);
-  w('nan.glb', glb(face.doc, nan));
-  const o = clone(face.doc);
-  o.accessors[1].byteOffset = 1000000;
-  w('oob.glb', glb(o, face.bin));
-  w('syntax.gltf', JSON.stringify(face.doc).slice(0, 300));
-  const c = glb(face.doc, face.bin);
-  c.fill(0x7b, 40, 60);  // '{' over the JSON
-  w('corrupt.glb', c);
-}
-// A flat 10 x 10 grid face, its markers on one row (collinear).
-{
-  const pos = Buffer.alloc(100 * 12), idx = [];
-  for (let y = 0; y < 10; ++y) for (let x = 0; x < 10; ++x) {
-    pos.writeFloatLE(x * 0.01, (y * 10 + x) * 12); pos.writeFloatLE(y * 0.01, (y * 10 + x) * 12 + 4);
-  }
-  for (let y = 0; y < 9; ++y) for (let x = 0; x < 9; ++x) { const i = y * 10 + x; idx.push(i, i + 1, i + 11, i, i + 11, i + 10); }
-  const ib = Buffer.alloc(idx.length * 2);
-  idx.forEach((t, i) => ib.writeUInt16LE(t, i * 2));
-  const doc = {asset: {version: '2.0'}, scene: 0, scenes: [{nodes: [0]}], nodes: [{name: 'grid', mesh: 0}],
-    meshes: [{name: 'grid', primitives: [{attributes: {POSITION: 0}, indices: 1}]}],
-    bufferViews: [{buffer: 0, byteOffset: 0, byteLength: pos.length}, {buffer: 0, byteOffset: pos.length, byteLength: ib.length}],
-    accessors: [{bufferView: 0, componentType: 5126, count: 100, type: 'VEC3', min: [0, 0, 0], max: [0.09, 0.09, 0]},
-                {bufferView: 1, componentType: 5123, count: idx.length, type: 'SCALAR'}]};
-  w('grid.glb', glb(doc, Buffer.concat([pos, ib])));
-  const names = ['mouth_corner_left', 'mouth_corner_right', 'upper_lip_top', 'upper_lip_bottom', 'lower_lip_top',
-                 'lower_lip_bottom', 'eye_left_inner', 'eye_left_outer', 'eye_right_inner', 'eye_right_outer'];
-  const mk = {}; names.forEach((n, i) => mk[n] = 40 + i);
-  w('collinear.json', JSON.stringify({markers: mk}));
-}
-// A face with a hole where the Maskle goes: only the neck's triangles are kept (every vertex
-// 1.5 face sizes below the lower lip), so the paper's shrinking never touches anything.
-{
-  const f = {doc: clone(face.doc), bin: Buffer.from(face.bin)};
-  const prim = f.doc.meshes[0].primitives[0], pa = f.doc.accessors[prim.attributes.POSITION];
-  const pv = f.doc.bufferViews[pa.bufferView], po = (pv.byteOffset || 0) + (pa.byteOffset || 0), ps = pv.byteStride || 12;
-  const y = (v) => f.bin.readFloatLE(po + v * ps + 4);
-  const mk = JSON.parse(fs.readFileSync(path.join(path.dirname(src), 'markers.json'))).markers;
-  const mouth = y(mk.lower_lip_bottom), eyes = y(mk.eye_left_inner);
-  const limit = mouth - 1.5 * Math.abs(eyes - mouth);
-  const ia = f.doc.accessors[prim.indices], iv = f.doc.bufferViews[ia.bufferView];
-  const io = (iv.byteOffset || 0) + (ia.byteOffset || 0), is = ia.componentType === 5125 ? 4 : 2;
-  const read = (k) => is === 4 ? f.bin.readUInt32LE(io + k * 4) : f.bin.readUInt16LE(io + k * 2);
-  const kept = [];
-  for (let t = 0; t < ia.count / 3; ++t) {
-    const c = [read(3 * t), read(3 * t + 1), read(3 * t + 2)];
-    if (c.every((v) => y(v) < limit)) kept.push(...c);
-  }
-  const ib = Buffer.alloc(kept.length * 4);
-  kept.forEach((v, i) => ib.writeUInt32LE(v, i * 4));
-  const view = append(f, ib);
-  f.doc.accessors.push({bufferView: view, componentType: 5125, count: kept.length, type: 'SCALAR'});
-  prim.indices = f.doc.accessors.length - 1;
-  w('hole.glb', glb(f.doc, f.bin));
-}
-// Maskles: a landmark missing; a joint index out of range in JOINTS_0.
-{
-  const mk = readGlb(maskleSrc);
-  const d = clone(mk.doc);
-  delete d.nodes[0].extras.maskle.landmarks.eye_left_inner;
-  w('maskle_nolandmark.glb', glb(d, mk.bin));
-  const bin = Buffer.from(mk.bin), d2 = clone(mk.doc);
-  const ja = d2.accessors[d2.meshes[0].primitives[0].attributes.JOINTS_0], bv = d2.bufferViews[ja.bufferView];
-  const cs = ja.componentType === 5121 ? 1 : 2;
-  const wa = d2.accessors[d2.meshes[0].primitives[0].attributes.WEIGHTS_0];
-  const wb = d2.bufferViews[wa.bufferView];
-  if (cs === 1) bin[(bv.byteOffset || 0) + (ja.byteOffset || 0)] = 200; else bin.writeUInt16LE(200, (bv.byteOffset || 0) + (ja.byteOffset || 0));
-  bin.writeFloatLE(1.0, (wb.byteOffset || 0) + (wa.byteOffset || 0));
-  w('maskle_badjoint.glb', glb(d2, bin));
-}
-JS
-if node "$tmp/craft.js" "$ex/face.glb" "$root/maskles/default.glb" "$tmp" 2>"$tmp/craft.err"; then pass "inputs crafted"; else fail "craft: $(cat "$tmp/craft.err")"; exit 1; fi
+# --- the crafted inputs (robust_inputs.js: read the example GLB, write variants) ------------------
+if node "$here/robust_inputs.js" "$ex/face.glb" "$root/maskles/default.glb" "$tmp" 2>"$tmp/craft.err"; then pass "inputs crafted"; else fail "craft: $(cat "$tmp/craft.err")"; exit 1; fi
 cp "$ex/markers.json" "$tmp/markers.json"
 (cd "$tmp" && md5sum ./*.glb ./*.gltf ./*.bin ./*.png ./*.json "$root/maskles/default.glb" >"$tmp/inputs.md5")
 
@@ -233,99 +23,34 @@ expect 0 "centimetres (node scale 100)" "" -- fit -i "$tmp/cm.glb" -m "$tmp/mark
 expect 0 "millimetres, rotated 30 degrees" "" -- fit -i "$tmp/mm.glb" -m "$tmp/markers.json" -o "$tmp/mm_out.glb"
 # Weights by joint name per vertex, compared regardless of units (compare itself also checks
 # that the vertices are where the gold's are, which they are not in cm or mm).
-cat >"$tmp/weights.js" <<'JS'
-const fs = require('fs'), path = require('path');
-function load(f) {
-  let doc, bin;
-  if (f.endsWith('.glb')) {
-    const b = fs.readFileSync(f), jl = b.readUInt32LE(12);
-    doc = JSON.parse(b.subarray(20, 20 + jl)); bin = b.subarray(28 + jl);
-  } else {
-    doc = JSON.parse(fs.readFileSync(f)); bin = fs.readFileSync(path.join(path.dirname(f), doc.buffers[0].uri));
-  }
-  const node = doc.nodes.find((n) => n.skin !== undefined && n.mesh !== undefined);
-  const names = doc.skins[node.skin].joints.map((j) => doc.nodes[j].name);
-  const prim = doc.meshes[node.mesh].primitives[0];
-  const read = (a, size, get) => {
-    const acc = doc.accessors[a], bv = doc.bufferViews[acc.bufferView];
-    const base = (bv.byteOffset || 0) + (acc.byteOffset || 0), stride = bv.byteStride || size * 4;
-    const out = [];
-    for (let i = 0; i < acc.count; ++i) for (let c = 0; c < 4; ++c) out.push(get(base + i * stride + c * size));
-    return out;
-  };
-  const jsize = doc.accessors[prim.attributes.JOINTS_0].componentType === 5121 ? 1 : 2;
-  const J = read(prim.attributes.JOINTS_0, jsize, (o) => jsize === 1 ? bin[o] : bin.readUInt16LE(o));
-  const W = read(prim.attributes.WEIGHTS_0, 4, (o) => bin.readFloatLE(o));
-  const rows = [];
-  for (let v = 0; v < J.length / 4; ++v) {
-    const r = {};
-    for (let c = 0; c < 4; ++c) if (W[v * 4 + c] > 0) r[names[J[v * 4 + c]]] = (r[names[J[v * 4 + c]]] || 0) + W[v * 4 + c];
-    rows.push(r);
-  }
-  return rows;
-}
-const a = load(process.argv[2]), b = load(process.argv[3]);
-if (a.length !== b.length) { console.log('vertex counts differ: ' + a.length + ' ' + b.length); process.exit(1); }
-let sum = 0;
-for (let v = 0; v < a.length; ++v) {
-  const keys = new Set([...Object.keys(a[v]), ...Object.keys(b[v])]);
-  for (const k of keys) sum += Math.abs((a[v][k] || 0) - (b[v][k] || 0));
-}
-const mean = 100 * sum / a.length / 2;
-console.log('mean weight difference ' + mean.toFixed(4) + '%');
-process.exit(mean < Number(process.argv[4]) ? 0 : 1);
-JS
 for v in external_out.gltf cm_out.glb mm_out.glb datauri_out.glb; do
-  node "$tmp/weights.js" "$tmp/ref.glb" "$tmp/$v" 0.5 >"$tmp/cmp" 2>&1 &&
+  check weights "$tmp/ref.glb" "$tmp/$v" 0.5 >"$tmp/cmp" 2>&1 &&
     pass "$v: same weights as in metres ($(cat "$tmp/cmp"), under 0.5%)" || fail "$v: $(tail -n 3 "$tmp/cmp")"
 done
 grep -q '"images"' "$tmp/external_out.gltf" && grep -q '"bufferView"' "$tmp/external_out.gltf" &&
   pass "the external image is embedded in the output" || fail "the external image is not in the output"
 expect 0 "eyeball mesh: picked the face with a warning" "several triangle meshes" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/eye_out.glb" --method paper --maskle "$root/maskles/paper.glb"
 fit -i "$ex/face.glb" -m "$tmp/markers.json" -o "$tmp/noeye_out.glb" --method paper --maskle "$root/maskles/paper.glb" 2>/dev/null
-node "$tmp/weights.js" "$tmp/noeye_out.glb" "$tmp/eye_out.glb" 1e-9 >"$tmp/cmp" 2>&1 &&
+check weights "$tmp/noeye_out.glb" "$tmp/eye_out.glb" 1e-9 >"$tmp/cmp" 2>&1 &&
   pass "the eyeball, teeth and tongue do not change the shrinking (identical weights)" || fail "the extra meshes change the weights: $(head -c 300 "$tmp/cmp")"
 fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/eye_default_out.glb" 2>/dev/null
 fit -i "$ex/face.glb" -m "$tmp/markers.json" -o "$tmp/noeye_default_out.glb" 2>/dev/null
-node "$tmp/weights.js" "$tmp/noeye_default_out.glb" "$tmp/eye_default_out.glb" 1e-9 >"$tmp/cmp" 2>&1 &&
+check weights "$tmp/noeye_default_out.glb" "$tmp/eye_default_out.glb" 1e-9 >"$tmp/cmp" 2>&1 &&
   pass "default method: the extra meshes do not change the weights" || fail "default method: the extra meshes change the weights: $(head -c 300 "$tmp/cmp")"
 expect 0 "--bind eye_L=brow_L --bind teeth=jaw --bind tongue=jaw" "" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/bind_out.glb" --bind eye_L=brow_L --bind teeth=jaw --bind tongue=jaw
-node -e '
-const b = require("fs").readFileSync(process.argv[1]), d = JSON.parse(b.subarray(20, 20 + b.readUInt32LE(12)));
-const node = (name) => d.nodes.findIndex((n) => n.name === name && n.mesh !== undefined);
-const joint = (name) => d.nodes.find((n) => n.name === name && n.mesh === undefined);
-const under = (mesh, j) => (joint(j).children || []).includes(node(mesh));
-const roots = d.scenes[d.scene || 0].nodes;
-const ok = under("eye_L", "brow_L") && under("teeth", "jaw") && under("tongue", "jaw") &&
-  ["eye_L", "teeth", "tongue"].every((n) => !roots.includes(node(n)));
-process.exit(ok ? 0 : 1)' "$tmp/bind_out.glb" && pass "eye_L under brow_L, teeth and tongue under jaw, none a scene root" || fail "meshes not bound"
+check bound "$tmp/bind_out.glb" eye_L=brow_L teeth=jaw tongue=jaw && pass "eye_L under brow_L, teeth and tongue under jaw, none a scene root" || fail "meshes not bound"
 expect 1 "--bind unknown joint" "no joint named 'nose'" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --bind eye_L=nose
 expect 1 "--bind without =" "MESH=JOINT" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --bind eye_L
 expect 0 "--node face" "" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/node_out.glb" --node face
 grep -q "several" "$tmp/err" && fail "--node still warns about the choice" || pass "--node: no warning"
 expect 2 "--node unknown" "no node named 'head'" -- fit -i "$tmp/eye.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --node head
 expect 0 "face with a body skin" "under 'head'" -- fit -i "$tmp/skinned.glb" -m "$tmp/markers.json" -o "$tmp/skinned_out.glb"
-node -e '
-const b = require("fs").readFileSync(process.argv[1]), d = JSON.parse(b.subarray(20, 20 + b.readUInt32LE(12)));
-const names = d.skins[0].joints.map((j) => d.nodes[j].name);
-const want = ["spine", "head", "upper_lip", "lower_lip", "mouth_corner_L", "mouth_corner_R", "brow_L", "brow_R", "jaw"];
-if (d.skins.length !== 1 || JSON.stringify(names) !== JSON.stringify(want)) { console.error(names); process.exit(1); }' "$tmp/skinned_out.glb" &&
+check joints "$tmp/skinned_out.glb" spine head upper_lip lower_lip mouth_corner_L mouth_corner_R brow_L brow_R jaw &&
   pass "body joints kept, facial joints added under head" || fail "merged skin joints"
 "$bin" compare --gold "$tmp/ref.glb" --result "$tmp/skinned_out.glb" --json >"$tmp/cmp" 2>&1 &&
   pass "compare reads the merged rig" || fail "compare on merged rig: $(head -c 300 "$tmp/cmp")"
 # The facial weights are the unskinned fit's times head's 0.8: head = 0.8 x rest, spine stays 0.2.
-node -e '
-const b = require("fs").readFileSync(process.argv[1]), d = JSON.parse(b.subarray(20, 20 + b.readUInt32LE(12)));
-const bin = b.subarray(28 + b.readUInt32LE(12)), p = d.meshes[d.nodes.find((n) => n.skin !== undefined).mesh].primitives[0];
-const acc = d.accessors[p.attributes.WEIGHTS_0], jac = d.accessors[p.attributes.JOINTS_0];
-const wo = d.bufferViews[acc.bufferView].byteOffset || 0, jo = d.bufferViews[jac.bufferView].byteOffset || 0;
-let bad = 0;
-for (let v = 0; v < acc.count; ++v) {
-  let sum = 0, spine = 0;
-  for (let c = 0; c < 4; ++c) { const w = bin.readFloatLE(wo + v * 16 + c * 4); sum += w; if (bin[jo + v * 4 + c] === 0) spine += w; }
-  if (Math.abs(sum - 1) > 1e-5 || Math.abs(spine - 0.2) > 1e-6) ++bad;
-}
-if (bad) { console.error(bad + " vertices"); process.exit(1); }' "$tmp/skinned_out.glb" &&
+check kept-weight "$tmp/skinned_out.glb" 0 0.2 &&
   pass "merged rig: spine keeps 0.2 on every vertex, rows sum to 1" || fail "merged rig weights"
 expect 0 "--parent-joint spine" "" -- fit -i "$tmp/skinned.glb" -m "$tmp/markers.json" -o "$tmp/spine_out.glb" --parent-joint spine
 expect 1 "--parent-joint unknown" "no joint named 'neck'" -- fit -i "$tmp/skinned.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --parent-joint neck

@@ -6,18 +6,6 @@ source "$(dirname "$0")/lib.sh"
 ex=$root/examples/mh_neutral
 car=$root/examples/mh_caricature
 
-# expect CODE NAME PATTERN -- command...: exit code and a one-line stderr containing PATTERN.
-expect() {
-  local code=$1 name=$2 pattern=$3
-  shift 4
-  "$@" >"$tmp/out" 2>"$tmp/err"
-  local rc=$?
-  if [ "$rc" != "$code" ]; then fail "$name: exit $rc, expected $code ($(head -c 300 "$tmp/err"))"; return; fi
-  if [ -n "$pattern" ] && ! grep -q -- "$pattern" "$tmp/err"; then fail "$name: stderr lacks '$pattern': $(cat "$tmp/err")"; return; fi
-  if [ "$code" != 0 ] && [ "${name#usage}" = "$name" ] && [ "$(grep -c . "$tmp/err")" != 1 ]; then fail "$name: error is not one line: $(cat "$tmp/err")"; return; fi
-  pass "$name"
-}
-
 # --- the main job, default Maskle, .glb and .gltf, report
 expect 0 "fit default maskle" "" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" -o "$tmp/neutral.glb" --report "$tmp/report.json"
 expect 0 "fit writes .gltf + .bin" "" -- "$bin" fit -i "$car/face.glb" -m "$car/markers.json" -o "$tmp/car.gltf"
@@ -41,6 +29,12 @@ if (r.n_vertices !== 4491) { console.error("vertex count " + r.n_vertices); proc
 if (r.missing_joints.length) { console.error("missing " + r.missing_joints); process.exit(1); }
 if (!(r.case_mean < 1.0)) { console.error("case_mean " + r.case_mean); process.exit(1); }' "$tmp/score.json" && pass "caricature scored under 1% with all seven joints" || fail "score $(cat "$tmp/score.json")"
 expect 5 "compare --max-mean gate" "exceeds --max-mean" -- "$bin" compare --gold "$car/gold.glb" --result "$tmp/paper.glb" --max-mean 0.01
+
+# --- bake: a Maskle from the example's gold rig, fitted back onto the same face, scored against that gold
+expect 0 "bake a Maskle from the gold rig" "" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" -o "$tmp/baked.glb"
+expect 0 "fit with the baked Maskle" "" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" --maskle "$tmp/baked.glb" -o "$tmp/rebaked.glb"
+expect 0 "the baked Maskle's fit is within 0.25% of the gold" "" -- "$bin" compare --gold "$ex/gold.glb" --result "$tmp/rebaked.glb" --max-mean 0.25
+if validate "$tmp/baked.glb" "$tmp/rebaked.glb" >"$tmp/val" 2>&1; then pass "validator: the baked Maskle and its fit, 0 errors 0 warnings"; else fail "validator: $(cat "$tmp/val")"; fi
 
 # --- determinism: same bytes whatever the thread count
 "$bin" fit -i "$car/face.glb" -m "$car/markers.json" -o "$tmp/j1.glb" -j 1 && "$bin" fit -i "$car/face.glb" -m "$car/markers.json" -o "$tmp/j2.glb" -j 2
@@ -71,15 +65,15 @@ expect 4 "unwritable output directory" "no/such/dir" -- "$bin" fit -i "$ex/face.
 [ ! -e "$tmp/x.glb" ] && pass "no output after failures" || fail "a failed run left $tmp/x.glb"
 ls -a "$tmp" | grep -q '\.tmp-' && fail "a temporary file was left behind" || pass "no temporary files left"
 
-# --- every benchmark case, where ../shared is present (issue 2's done criteria)
-cases=$root/../shared/bench/cases
+# --- every benchmark case, where the benchmark's folder is present (lib.sh: MASKLE_BENCH_DIR)
+cases=$bench/cases
 if [ -d "$cases" ]; then
   for c in "$cases"/*/; do
     n=$(basename "$c")
     m=""
     case $n in bento*) [ -f "$root/maskles/bento_ruth2.glb" ] && m="--maskle $root/maskles/bento_ruth2.glb" ;; esac
     if "$bin" fit -i "$c/face.glb" -m "$c/markers.json" $m -o "$tmp/case_$n.glb" 2>"$tmp/err"; then
-      # The issue's per-face targets: MakeHuman faces at most 1.6%, Bento heads at most 3.0%.
+      # The per-face targets: MakeHuman faces at most 1.6%, Bento heads at most 3.0%.
       gate=1.6; case $n in bento*) gate=3.0 ;; esac
       if validate "$tmp/case_$n.glb" >"$tmp/val" 2>&1 &&
          "$bin" compare --gold "$c/gold.glb" --result "$tmp/case_$n.glb" --max-mean $gate --json >"$tmp/case_$n.json" 2>"$tmp/val"; then
