@@ -3,7 +3,7 @@ add_executable(maskle_bench_queries bench_queries.cpp)
 target_link_libraries(maskle_bench_queries PRIVATE maskle::core benchmark::benchmark)
 target_include_directories(maskle_bench_queries PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 
-# Performance at every size (issue 5; docs/performance.md, bench/perf.sh). Not part of the tests.
+# Performance at every size (docs/performance.md, bench/perf.sh). Not part of the tests.
 # make_dense_face: denser versions of a face (flat 1 -> k^2 split, markers carried over).
 add_executable(maskle_make_dense_face make_dense_face.cpp)
 target_link_libraries(maskle_make_dense_face PRIVATE maskle::core nlohmann_json::nlohmann_json)

@@ -1,7 +1,8 @@
 #!/usr/bin/python3
-"""Gold-standard accuracy benchmark (issue 3, "The benchmark"): the paper's Table 1 on our cases.
+"""Gold-standard accuracy benchmark: the paper's Table 1 on our cases.
 
-For every case folder in --cases (default <project>/../shared/bench/cases) and every project
+For every case folder in --cases (default $MASKLE_BENCH_DIR/cases, MASKLE_BENCH_DIR defaulting to
+<project>/../shared/bench beside the checkout; without it only the examples run) and every project
 example (examples/*/ with face.glb, markers.json, gold.glb) it runs `maskle fit` three ways:
 
   (a) maskle   : the default method with the default Maskle (maskles/default.glb); Bento cases
@@ -12,7 +13,7 @@ example (examples/*/ with face.glb, markers.json, gold.glb) it runs `maskle fit`
 scores every output with `maskle compare --gold CASE/gold.glb --result OUT --json` and prints a
 Markdown table like the paper's Table 1, the MakeHuman average row (cases named mh_*; the
 examples are copies of public cases and are listed but not averaged), the Bento line and the
-issue's targets (PASS/MISS).
+targets (PASS/MISS).
 
 --check-scorer also scores every (a) output with the reference scorer
 (<cases>/../score.py CASE OUT --json, needs numpy) and reports the largest |difference| of the
@@ -36,6 +37,8 @@ import tempfile
 import time
 
 PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# The benchmark's folder (cases/, score.py, README.md): MASKLE_BENCH_DIR, else beside the checkout.
+BENCH_DIR = os.environ.get("MASKLE_BENCH_DIR", os.path.join(PROJECT, "..", "shared", "bench"))
 
 TARGET_MH_MEAN = 0.8
 TARGET_MH_WORST = 1.6
@@ -47,8 +50,9 @@ SCORER_TOLERANCE = 0.01
 def parse_args():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--cases", default=os.path.join(PROJECT, "..", "shared", "bench", "cases"),
-                   help="folder of benchmark cases (default: <project>/../shared/bench/cases)")
+    p.add_argument("--cases", default=os.path.join(BENCH_DIR, "cases"),
+                   help="folder of benchmark cases (default: $MASKLE_BENCH_DIR/cases, "
+                        "MASKLE_BENCH_DIR defaulting to <project>/../shared/bench)")
     p.add_argument("--binary", default=os.path.join(PROJECT, "build", "maskle"),
                    help="maskle binary (default: <project>/build/maskle)")
     p.add_argument("--out-dir", default=None,
@@ -179,6 +183,9 @@ def main():
         return 2
     if args.fit_threads is None:
         args.fit_threads = max(1, (os.cpu_count() or 1) // args.jobs)
+    if not os.path.isdir(args.cases):
+        print("accuracy.py: skip the benchmark cases: %s is not present (set MASKLE_BENCH_DIR); "
+              "only the project's examples run" % args.cases, file=sys.stderr)
     cases = find_cases(args.cases)
     if not cases:
         print("accuracy.py: error: %s: no cases (folders with face.glb, markers.json, gold.glb)"

@@ -2,17 +2,22 @@
 # Throughput of `maskle batch` (characters per second) with -j1 and -j2 over the benchmark cases,
 # each scored against its gold rig as a CI gate would. Checks that both give the same bytes.
 # Usage: bench/batch_throughput.sh [MASKLE_BINARY] [CASES_DIR]
-#   defaults: build/maskle, ../shared/bench/cases; REPEAT=N runs each N times and keeps the fastest
+#   defaults: build/maskle, $MASKLE_BENCH_DIR/cases (MASKLE_BENCH_DIR defaults to ../shared/bench
+#   beside the checkout; skipped with a message when absent); REPEAT=N runs each N times and keeps the fastest
 #   (the machine may be shared; repeats are interleaved); JOBS="1 2" the -j values to measure (the
 #   first is the baseline). Prints wall seconds, characters/s, speed-up, CPU seconds and cores used.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=${1:-$root/build/maskle}
-cases=${2:-$root/../shared/bench/cases}
+cases=${2:-${MASKLE_BENCH_DIR:-$root/../shared/bench}/cases}
 repeat=${REPEAT:-1}
 jobs_list=${JOBS:-1 2}
 [ -x "$bin" ] || { echo "batch_throughput: no maskle binary at $bin" >&2; exit 1; }
-[ -d "$cases" ] || { echo "batch_throughput: no cases directory $cases" >&2; exit 1; }
+if [ ! -d "$cases" ]; then
+  [ $# -ge 2 ] && { echo "batch_throughput: no cases directory $cases" >&2; exit 1; }
+  echo "batch_throughput: skip: the benchmark cases $cases are not present (set MASKLE_BENCH_DIR)" >&2
+  exit 0
+fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 

@@ -1,4 +1,4 @@
-// Google Benchmark of the stages of `maskle fit` (issue 5) on the bundled example face
+// Google Benchmark of the stages of `maskle fit` on the bundled example face
 // (examples/mh_neutral, 4491 vertices) and denser versions of it made in memory with the flat
 // 1 -> k^2 split of make_dense_face.cpp (same surface, same markers, k^2 times the triangles).
 //

@@ -1,4 +1,4 @@
-// io_floor: the I/O floor of `maskle fit` (issue 5): the same library reads the face with
+// io_floor: the I/O floor of `maskle fit`: the same library reads the face with
 // maskle::load_face (the fit's load: parse, accessors, world-space geometry, normals) and writes
 // it back unchanged with maskle::write_unchanged (the fit's writer: buffer merge, serialisation,
 // atomic rename), nothing in between.

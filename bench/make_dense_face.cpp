@@ -1,4 +1,4 @@
-// make_dense_face: denser versions of a face for the benchmarks (issue 5). Reads a face with
+// make_dense_face: denser versions of a face for the benchmarks. Reads a face with
 // maskle::load_face (world space, all primitives of the face mesh), splits every triangle into
 // k x k similar triangles (the flat "1 -> k^2" split; k = 2 is the midpoint 1 -> 4 split) and
 // writes face.glb (POSITION, NORMAL, indices) + markers.json into the output directory.

@@ -3,8 +3,10 @@
 
 usage: make_validation_cases.py [--out DIR] [--no-verify] [--only NAME ...]
 
-Reads only /work/shared/data-src (MakeHuman base mesh, default rig weights, skeleton, targets) and
-/work/shared/bench (glb.py). Follows the recipe of /work/shared/bench/README.md, "MakeHuman cases":
+Reads only the benchmark's folder MASKLE_BENCH_DIR (its glb.py and cases; default ../shared/bench
+beside the checkout) and its sibling data-src, MASKLE_BENCH_DIR/../data-src (makehuman/: base mesh,
+default rig weights, skeleton, targets). Follows the recipe of the benchmark's README
+(MASKLE_BENCH_DIR/README.md), "MakeHuman cases":
 - targets applied to all 19158 base vertices (new = base + sum amount x offset, decimetres);
 - neck cut decided on the UNMORPHED base mesh: keep a body quad (all four indices < 13380) when all
   four corners have y > 5.30 dm and |x| < 1.50 dm; kept vertices re-indexed in original order;
@@ -26,10 +28,15 @@ import os
 import sys
 import tempfile
 
-import numpy as np
+PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BENCH = os.path.abspath(os.environ.get("MASKLE_BENCH_DIR", os.path.join(PROJECT, "..", "shared", "bench")))
+DATA = os.path.join(os.path.dirname(BENCH), "data-src", "makehuman")
+if not (os.path.isfile(os.path.join(BENCH, "glb.py")) and os.path.isdir(DATA)):
+    print(f"make_validation_cases.py: skip: needs the benchmark's folder {BENCH} (with glb.py; set "
+          f"MASKLE_BENCH_DIR) and its sibling {DATA}", file=sys.stderr)
+    sys.exit(0)
+import numpy as np  # noqa: E402
 
-BENCH = "/work/shared/bench"
-DATA = "/work/shared/data-src/makehuman"
 sys.path.insert(0, BENCH)
 import glb  # noqa: E402
 
@@ -369,7 +376,7 @@ def shipped_combos():
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--out", default="/tmp/maskle-val/cases")
+    ap.add_argument("--out", default=os.path.join(tempfile.gettempdir(), "maskle-val", "cases"))
     ap.add_argument("--no-verify", action="store_true", help="skip regenerating mh_neutral/mh_child")
     ap.add_argument("--only", nargs="*", help="build only these validation case names")
     a = ap.parse_args()

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Whole-process performance of `maskle fit` at every size (issue 5; docs/performance.md).
+# Whole-process performance of `maskle fit` at every size (docs/performance.md).
 #
 #   bash bench/perf.sh [BUILD_DIR]        # default BUILD_DIR: build-perf next to this checkout's root
 #
