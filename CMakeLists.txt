@@ -51,6 +51,7 @@ add_library(maskle_core STATIC
   src/envelope.cpp
   src/skin_weights.cpp
   src/fit.cpp
+  src/find_markers.cpp
   src/compare.cpp
   src/bake.cpp
   src/batch.cpp

@@ -16,3 +16,8 @@ target_link_libraries(maskle_io_floor PRIVATE maskle::core)
 add_executable(maskle_bench_stages bench_stages.cpp)
 target_link_libraries(maskle_bench_stages PRIVATE maskle::core benchmark::benchmark nlohmann_json::nlohmann_json TBB::tbb)
 target_compile_definitions(maskle_bench_stages PRIVATE MASKLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# markers_bench: the automatic marker search against the given markers (docs/algorithms/find-markers.md).
+add_executable(maskle_markers_bench markers_bench.cpp)
+target_link_libraries(maskle_markers_bench PRIVATE maskle::core)
+target_compile_definitions(maskle_markers_bench PRIVATE MASKLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,0 +1,55 @@
+// Automatic markers: the ten marker vertices of paper 3.2.1 found on the face by registering the
+// Maskle's mask (a template face carrying the ten landmarks) rigidly, then non-rigidly, and reading
+// its landmarks off the fitted mask (docs/algorithms/find-markers.md).
+#pragma once
+#include <array>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <glm/mat3x3.hpp>
+#include <glm/vec3.hpp>
+
+#include "maskle/maskle_asset.h"
+#include "maskle/markers.h"
+#include "maskle/mesh.h"
+
+namespace maskle {
+
+struct MarkerSearchOptions {
+  // The glTF convention is the first guess; the search then tries rotations up to this far (degrees)
+  // about each axis and lets the rigid fit settle the orientation.
+  float max_rotation_degrees = 20.0f;
+  // The face is refused (Error(fit)) when the rigid fit of the mask is worse than these (face-size
+  // units S = mouth centre to eye centre; set from the bench faces with a wide margin, see the doc).
+  float max_residual = 0.5f;        // rms point-to-plane distance of the matched mask samples / S
+  float max_unmatched = 0.9f;       // fraction of mask samples without a compatible face point
+  float min_confidence = 0.0f;       // any marker below: refused
+  bool refine = true;                // non-rigid registration after the rigid fit (off: rigid only)
+};
+
+struct MarkerSearch {
+  MarkerIndices markers{};                   // vertex indices of the input (unwelded) face
+  MarkerPoints points{};                     // their positions
+  std::array<float, marker_count> confidence{};  // 0..1 per marker
+  float residual = 0.0f;                     // rms point-to-plane distance / S of the rigid fit
+  float unmatched = 0.0f;                    // fraction of mask samples unmatched in the rigid fit
+  float scale = 1.0f;                        // mask -> face: x = scale * orientation * p + translation
+  glm::mat3 orientation{1.0f};               // the face's frame: columns left, up, front (world)
+  glm::vec3 translation{0.0f};
+  float face_size = 0.0f;                    // S of the found markers (world units)
+  uint32_t hypotheses = 0;                   // rigid-fit starts tried
+  double seconds = 0.0;
+  std::vector<std::pair<std::string, double>> counts;  // stage statistics, in order (for -v / --report)
+  std::vector<std::string> warnings;
+};
+
+// Finds the ten markers on `face` (world space; normals are recomputed on the welded mesh) with the
+// mask and landmarks of `maskle` as the template. Several meshes / a full body: the head is looked
+// for at the top of the mesh along the up axis. Throws Error(ExitCode::fit, file, "markers",
+// "no face found: ...") when no pose of the mask fits well enough, or a marker's confidence is
+// below options.min_confidence, or the markers found fail check_marker_geometry.
+MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::string& file,
+                          const MarkerSearchOptions& options = {});
+
+}  // namespace maskle

@@ -1,0 +1,456 @@
+// Automatic markers (docs/algorithms/find-markers.md). Evans et al. 2009, section 3.2.1 places
+// the Maskle from ten user-picked markers; this stage finds them, by registering the Maskle's mask
+// (a template face with the ten landmarks) onto the face:
+//  1. Coarse hypotheses in the glTF convention (+Y up, +Z front): for a ladder of face sizes S
+//     relative to the mesh's height, the head's crown is the top of the mesh, the eyes 1.7 S below
+//     it and the nose tip the most forward point of the band below the eyes; rotations of up to
+//     max_rotation_degrees about each axis seed the orientation.
+//  2. Rigid + uniform-scale ICP (Besl & McKay 1992) with point-to-plane targets (Chen & Medioni
+//     1992): each mask sample is matched to its nearest face vertex with a compatible normal, its
+//     target is its projection on that vertex's tangent plane, the farthest 20% are trimmed and the
+//     similarity is solved in closed form (Umeyama 1991). The cost of a pose is the truncated
+//     squared plane distance over all samples (unmatched samples count the truncation), in S units,
+//     so it compares poses of any scale; the best start wins and its residual and unmatched
+//     fraction decide whether there is a face at all.
+//  3. The posed mask is registered non-rigidly (register.h, the landmarks left free) and each
+//     landmark is snapped to the face vertex that best matches its position and normal.
+#include "maskle/find_markers.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <memory>
+
+#include <Eigen/Dense>
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/matrix.hpp>
+
+#include "maskle/error.h"
+#include "maskle/register.h"
+#include "maskle/spatial.h"
+
+namespace maskle {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Pose {
+  float scale = 1.0f;
+  glm::mat3 rotation{1.0f};
+  glm::vec3 translation{0.0f};
+  glm::vec3 apply(const glm::vec3& p) const { return scale * (rotation * p) + translation; }
+};
+
+// The points the ICP matches against: positions, unit normals and their kD-tree.
+struct Target {
+  const std::vector<glm::vec3>* positions = nullptr;
+  const std::vector<glm::vec3>* normals = nullptr;
+  std::unique_ptr<PointTree> tree;
+};
+
+struct Fit {
+  Pose pose;
+  double cost = std::numeric_limits<double>::infinity();  // mean truncated squared distance / S^2
+  float residual = 0.0f;                                   // rms plane distance of matched / S
+  float unmatched = 1.0f;
+};
+
+// Least-squares similarity mapping src onto dst with weights (Umeyama 1991).
+bool umeyama(const std::vector<glm::vec3>& src, const std::vector<glm::vec3>& dst, Pose& out) {
+  const size_t n = src.size();
+  if (n < 4) return false;
+  Eigen::Vector3d ms(0, 0, 0), md(0, 0, 0);
+  for (size_t i = 0; i < n; ++i) {
+    ms += Eigen::Vector3d(src[i].x, src[i].y, src[i].z);
+    md += Eigen::Vector3d(dst[i].x, dst[i].y, dst[i].z);
+  }
+  ms /= double(n);
+  md /= double(n);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  double var = 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    Eigen::Vector3d a = Eigen::Vector3d(src[i].x, src[i].y, src[i].z) - ms;
+    Eigen::Vector3d b = Eigen::Vector3d(dst[i].x, dst[i].y, dst[i].z) - md;
+    cov += b * a.transpose();
+    var += a.squaredNorm();
+  }
+  if (!(var > 0.0)) return false;
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0.0) d(2, 2) = -1.0;
+  Eigen::Matrix3d r = svd.matrixU() * d * svd.matrixV().transpose();
+  double s = (svd.singularValues().asDiagonal() * d).trace() / var;
+  if (!(s > 0.0)) return false;
+  Eigen::Vector3d t = md - s * r * ms;
+  for (int c = 0; c < 3; ++c)
+    for (int k = 0; k < 3; ++k) out.rotation[c][k] = float(r(k, c));
+  out.scale = float(s);
+  out.translation = glm::vec3(float(t.x()), float(t.y()), float(t.z()));
+  return true;
+}
+
+// One matching pass of the samples under `pose`: plane distances (face-size units) or -1 when
+// unmatched (no face vertex near enough with a compatible normal).
+struct Match {
+  glm::vec3 target{0.0f};  // projection on the tangent plane of the matched vertex
+  glm::vec3 point{0.0f}, normal{0.0f};  // the matched face vertex
+  float distance = -1.0f;  // point-to-plane / S, -1 = unmatched
+};
+
+void match_samples(const std::vector<glm::vec3>& sp, const std::vector<glm::vec3>& sn, const Pose& pose,
+                   const Target& target, float S, float max_distance, float min_dot, std::vector<Match>& out) {
+  out.resize(sp.size());
+  std::vector<uint32_t> near;
+  for (size_t i = 0; i < sp.size(); ++i) {
+    const glm::vec3 x = pose.apply(sp[i]);
+    const glm::vec3 nx = pose.rotation * sn[i];
+    target.tree->nearest(x, 4, near);
+    Match m;
+    float best = std::numeric_limits<float>::infinity();
+    for (uint32_t q : near) {
+      const glm::vec3& p = (*target.positions)[q];
+      const glm::vec3& n = (*target.normals)[q];
+      const float d = glm::length(x - p);
+      if (d > max_distance * S || glm::dot(n, nx) < min_dot) continue;
+      if (d < best) {
+        best = d;
+        const float h = glm::dot(x - p, n);
+        m.target = x - h * n;
+        m.point = p;
+        m.normal = n;
+        m.distance = std::fabs(h) / S;
+      }
+    }
+    out[i] = m;
+  }
+}
+
+// Truncated cost of a matching (tau in S units): unmatched samples and farther ones count tau^2.
+Fit score(const std::vector<Match>& m, float tau) {
+  Fit f;
+  double cost = 0.0, sq = 0.0;
+  size_t matched = 0;
+  for (const Match& x : m) {
+    if (x.distance < 0.0f) {
+      cost += double(tau) * tau;
+      continue;
+    }
+    const double d = std::min(x.distance, tau);
+    cost += d * d;
+    sq += double(x.distance) * x.distance;
+    ++matched;
+  }
+  f.cost = cost / double(std::max<size_t>(1, m.size()));
+  f.residual = matched ? float(std::sqrt(sq / double(matched))) : 0.0f;
+  f.unmatched = 1.0f - float(matched) / float(std::max<size_t>(1, m.size()));
+  return f;
+}
+
+// One Gauss-Newton step of the point-to-plane similarity (Chen & Medioni 1992 with a scale term):
+// minimise sum ((x_i' - q_i) . n_i)^2 over a small rotation w, scale change d and shift u about
+// the samples' centroid c, x' = (1 + d) (x - c + w x (x - c)) + c + u; damped toward no motion.
+bool plane_step(const std::vector<glm::vec3>& x, const std::vector<glm::vec3>& q, const std::vector<glm::vec3>& n,
+                float S, Pose& pose) {
+  const size_t m = x.size();
+  if (m < 8) return false;
+  glm::dvec3 c(0.0);
+  for (const glm::vec3& p : x) c += glm::dvec3(p);
+  c /= double(m);
+  Eigen::Matrix<double, 7, 7> A = Eigen::Matrix<double, 7, 7>::Zero();
+  Eigen::Matrix<double, 7, 1> rhs = Eigen::Matrix<double, 7, 1>::Zero();
+  for (size_t i = 0; i < m; ++i) {
+    const glm::dvec3 r = (glm::dvec3(x[i]) - c) / double(S);  // lever arms in S units: balanced system
+    const glm::dvec3 nn(n[i]);
+    const glm::dvec3 rn = glm::cross(r, nn);
+    Eigen::Matrix<double, 7, 1> J;
+    J << rn.x, rn.y, rn.z, glm::dot(r, nn), nn.x, nn.y, nn.z;
+    const double e = glm::dot(glm::dvec3(x[i]) - glm::dvec3(q[i]), nn) / double(S);
+    A += J * J.transpose();
+    rhs -= J * e;
+  }
+  A /= double(m);
+  rhs /= double(m);
+  for (int k = 0; k < 7; ++k) A(k, k) += 1e-4;
+  const Eigen::Matrix<double, 7, 1> z = A.ldlt().solve(rhs);
+  if (!z.allFinite()) return false;
+  glm::dvec3 w(z(0), z(1), z(2));
+  const double ang = glm::length(w);
+  glm::mat3 R(1.0f);
+  if (ang > 1e-12) R = glm::mat3(glm::rotate(glm::mat4(1.0f), float(ang), glm::vec3(w / ang)));
+  const float d = float(std::clamp(z(3), -0.2, 0.2));
+  const glm::vec3 u = glm::vec3(z(4), z(5), z(6)) * S;
+  const glm::vec3 cf(c);
+  // x' = (1 + d) R (s Rp p + t - c) + c + u
+  pose.scale *= 1.0f + d;
+  pose.rotation = R * pose.rotation;
+  pose.translation = (1.0f + d) * (R * (pose.translation - cf)) + cf + u;
+  return true;
+}
+
+Fit icp(const std::vector<glm::vec3>& sp, const std::vector<glm::vec3>& sn, Pose pose, const Target& target,
+        float template_size, int iterations, float d0, float d1) {
+  std::vector<Match> m;
+  std::vector<glm::vec3> xs, qs, ns;
+  std::vector<std::pair<float, uint32_t>> order;
+  for (int it = 0; it < iterations; ++it) {
+    const float S = pose.scale * template_size;
+    const float t = iterations > 1 ? float(it) / float(iterations - 1) : 1.0f;
+    const float dmax = d0 + (d1 - d0) * t;  // shrinking match radius: wide basin first, then exact
+    match_samples(sp, sn, pose, target, S, dmax, 0.3f + 0.3f * t, m);
+    order.clear();
+    for (uint32_t i = 0; i < m.size(); ++i)
+      if (m[i].distance >= 0.0f) order.emplace_back(m[i].distance, i);
+    if (order.size() < 8) break;
+    std::sort(order.begin(), order.end());
+    order.resize(std::max<size_t>(8, order.size() * 8 / 10));  // trimmed: the farthest 20% dropped
+    xs.clear();
+    qs.clear();
+    ns.clear();
+    for (const auto& o : order) {
+      xs.push_back(pose.apply(sp[o.second]));
+      qs.push_back(m[o.second].point);
+      ns.push_back(m[o.second].normal);
+    }
+    if (!plane_step(xs, qs, ns, S, pose)) break;
+  }
+  match_samples(sp, sn, pose, target, pose.scale * template_size, 0.25f, 0.5f, m);
+  Fit f = score(m, 0.1f);
+  f.pose = pose;
+  return f;
+}
+
+glm::mat3 axis_rotation(int axis, float degrees) {
+  glm::vec3 a(0.0f);
+  a[axis] = 1.0f;
+  return glm::mat3(glm::rotate(glm::mat4(1.0f), glm::radians(degrees), a));
+}
+
+[[noreturn]] void refuse(const std::string& file, const std::string& what) {
+  throw Error(ExitCode::fit, file, "markers", "no face found: " + what);
+}
+
+std::string fmt(const char* f, double a, double b) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, f, a, b);
+  return buf;
+}
+
+}  // namespace
+
+MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::string& file,
+                          const MarkerSearchOptions& options) {
+  const Clock::time_point start = Clock::now();
+  MarkerSearch out;
+  if (face.positions.empty() || face.triangles.empty()) refuse(file, "the mesh has no triangles");
+
+  // The template: the mask without its tongue (inside the mouth), its normals and landmarks.
+  const std::vector<glm::vec3> mask_normals = vertex_normals(maskle.positions, maskle.triangles);
+  MarkerPoints lm;
+  for (int k = 0; k < marker_count; ++k) lm[k] = maskle.positions[maskle.landmarks[k]];
+  const FaceFrame tf = face_frame(lm);
+  const float St = tf.size;
+  std::vector<uint8_t> is_tongue(maskle.vertex_count(), 0);
+  for (uint32_t v : maskle.tongue) is_tongue[v] = 1;
+  std::vector<uint32_t> surface;
+  for (uint32_t v = 0; v < maskle.vertex_count(); ++v)
+    if (!is_tongue[v] && glm::length(mask_normals[v]) > 0.5f) surface.push_back(v);
+  auto samples = [&](size_t want, std::vector<glm::vec3>& p, std::vector<glm::vec3>& n) {
+    const size_t step = std::max<size_t>(1, surface.size() / want);
+    for (size_t i = 0; i < surface.size(); i += step) {
+      p.push_back(maskle.positions[surface[i]]);
+      n.push_back(mask_normals[surface[i]]);
+    }
+  };
+  std::vector<glm::vec3> coarse_p, coarse_n, fine_p, fine_n;
+  samples(200, coarse_p, coarse_n);
+  samples(1500, fine_p, fine_n);
+  // The template's nose tip: its most forward vertex near the midline, in its own frame.
+  glm::vec3 nose_t(0.0f, 0.0f, -std::numeric_limits<float>::infinity());
+  for (uint32_t v : surface) {
+    const glm::vec3 p = glm::transpose(glm::mat3(tf.x, tf.y, tf.z)) * (maskle.positions[v] - tf.origin);
+    if (std::fabs(p.x) < 0.3f * St && p.z > nose_t.z) nose_t = p;
+  }
+  nose_t = tf.origin + glm::mat3(tf.x, tf.y, tf.z) * nose_t;
+
+  // The welded face and a point subset for the coarse search.
+  const Weld weld = weld_by_position(face.positions);
+  const TriMesh mesh = welded_mesh(face, weld);
+  const uint32_t nv = weld.count;
+  std::vector<uint32_t> first(nv, ~0u);  // welded id -> first input vertex
+  for (uint32_t v = uint32_t(face.positions.size()); v-- > 0;) first[weld.rep[v]] = v;
+  const size_t coarse_cap = 40000;
+  const size_t stride = std::max<size_t>(1, (nv + coarse_cap - 1) / coarse_cap);
+  std::vector<glm::vec3> cp, cn;
+  for (size_t v = 0; v < nv; v += stride)
+    if (glm::length(mesh.normals[v]) > 0.5f) {
+      cp.push_back(mesh.positions[v]);
+      cn.push_back(mesh.normals[v]);
+    }
+  if (cp.size() < 16) refuse(file, "too few vertices");
+  Target coarse;
+  coarse.positions = &cp;
+  coarse.normals = &cn;
+  coarse.tree = std::make_unique<PointTree>(cp);
+
+  // Coarse hypotheses (convention first: +Y up, +Z front).
+  const Bounds b = bounds_of(cp);
+  const float height = b.max.y - b.min.y;
+  std::vector<Pose> starts;
+  const float a = 0.75f * options.max_rotation_degrees;
+  const std::vector<glm::mat3> seeds = {glm::mat3(1.0f),      axis_rotation(1, a),  axis_rotation(1, -a),
+                                        axis_rotation(0, a),  axis_rotation(0, -a), axis_rotation(2, a),
+                                        axis_rotation(2, -a)};
+  for (float rel = 0.03f; rel < 0.45f; rel *= 1.3f) {
+    const float S = rel * height;
+    const float eye_y = b.max.y - 1.7f * S;
+    glm::vec3 cap(0.0f);
+    int ncap = 0;
+    for (const glm::vec3& p : cp)
+      if (p.y > b.max.y - 0.8f * S) {
+        cap += p;
+        ++ncap;
+      }
+    if (ncap == 0) continue;
+    cap /= float(ncap);
+    glm::vec3 nose(0.0f, 0.0f, -std::numeric_limits<float>::infinity());
+    for (const glm::vec3& p : cp)
+      if (p.y > eye_y - 1.1f * S && p.y < eye_y + 0.1f * S && std::fabs(p.x - cap.x) < 1.0f * S && p.z > nose.z)
+        nose = p;
+    if (!std::isfinite(nose.z)) continue;
+    for (const glm::mat3& r : seeds) {
+      Pose p;
+      p.scale = S / St;
+      p.rotation = r;
+      p.translation = nose - p.scale * (r * nose_t);
+      starts.push_back(p);
+    }
+  }
+  if (std::getenv("FM_IDENT")) { starts.clear(); starts.push_back(Pose()); Pose q; q.scale=0.9f; starts.push_back(q); q.scale=1.0f; q.translation=glm::vec3(0,0.01f,0); starts.push_back(q);}
+  if (starts.empty()) refuse(file, "no head at the top of the mesh");
+  out.hypotheses = uint32_t(starts.size());
+
+  std::vector<Fit> fits;
+  for (const Pose& p : starts) fits.push_back(icp(coarse_p, coarse_n, p, coarse, St, 15, 0.6f, 0.25f));
+  std::sort(fits.begin(), fits.end(), [](const Fit& x, const Fit& y) { return x.cost < y.cost; });
+  if (std::getenv("FM_DEBUG"))
+    for (size_t i = 0; i < fits.size(); ++i)
+      std::fprintf(stderr, "start s=%.3f t=(%.3f %.3f %.3f)  fit %zu: cost %.4f res %.3f unm %.3f s=%.3f t=(%.3f %.3f %.3f)\n",
+                   starts[i].scale, starts[i].translation.x, starts[i].translation.y, starts[i].translation.z, i,
+                   fits[i].cost, fits[i].residual, fits[i].unmatched, fits[i].pose.scale, fits[i].pose.translation.x,
+                   fits[i].pose.translation.y, fits[i].pose.translation.z);
+
+  // Fine: the face region around the best poses, all of its vertices, more samples.
+  Fit best;
+  std::vector<glm::vec3> rp, rn;
+  std::vector<uint32_t> region;  // region vertex -> welded id
+  const size_t keep = std::min<size_t>(3, fits.size());
+  {
+    std::vector<glm::vec3> reach;
+    for (size_t i = 0; i < keep; ++i)
+      for (const glm::vec3& p : coarse_p) reach.push_back(fits[i].pose.apply(p));
+    const Ball ball = bounding_ball(reach, 1.3f);
+    for (uint32_t v = 0; v < nv; ++v)
+      if (glm::length(mesh.positions[v] - ball.centre) <= ball.radius && glm::length(mesh.normals[v]) > 0.5f) {
+        region.push_back(v);
+        rp.push_back(mesh.positions[v]);
+        rn.push_back(mesh.normals[v]);
+      }
+  }
+  if (rp.size() < 16) refuse(file, "too few vertices where the face should be");
+  Target fine;
+  fine.positions = &rp;
+  fine.normals = &rn;
+  fine.tree = std::make_unique<PointTree>(rp);
+  for (size_t i = 0; i < keep; ++i) {
+    Fit f = icp(fine_p, fine_n, fits[i].pose, fine, St, 20, 0.3f, 0.2f);
+    if (f.cost < best.cost) best = f;
+  }
+  out.residual = best.residual;
+  out.unmatched = best.unmatched;
+  out.scale = best.pose.scale;
+  out.orientation = best.pose.rotation * glm::mat3(tf.x, tf.y, tf.z);
+  out.translation = best.pose.translation;
+  out.counts.emplace_back("hypotheses", double(out.hypotheses));
+  out.counts.emplace_back("region_vertices", double(rp.size()));
+  out.counts.emplace_back("residual", best.residual);
+  out.counts.emplace_back("unmatched", best.unmatched);
+  if (best.residual > options.max_residual)
+    refuse(file, fmt("fit residual %.3f above %.3f (face-size units)", best.residual, options.max_residual));
+  if (best.unmatched > options.max_unmatched)
+    refuse(file, fmt("unmatched fraction %.3f above %.3f", best.unmatched, options.max_unmatched));
+
+  // The posed mask, registered non-rigidly onto the face region.
+  const float S = best.pose.scale * St;
+  std::vector<glm::vec3> x(maskle.vertex_count());
+  for (uint32_t v = 0; v < maskle.vertex_count(); ++v) x[v] = best.pose.apply(maskle.positions[v]);
+  if (options.refine) {
+    TriMesh part;
+    std::vector<uint32_t> index(nv, ~0u);
+    for (uint32_t i = 0; i < region.size(); ++i) index[region[i]] = i;
+    part.positions = rp;
+    part.normals = rn;
+    for (const glm::uvec3& t : mesh.triangles)
+      if (index[t.x] != ~0u && index[t.y] != ~0u && index[t.z] != ~0u)
+        part.triangles.emplace_back(index[t.x], index[t.y], index[t.z]);
+    MarkerPoints mp;
+    for (int k = 0; k < marker_count; ++k) mp[k] = x[maskle.landmarks[k]];
+    RegisterOptions ro;
+    ro.marker_weight = 1e-3f;  // the landmarks follow the face, not the rigid guess
+    RegisterStats rs = register_maskle(x, maskle, mp, part, nullptr, S, ro);
+    out.counts.emplace_back("registered_matched", rs.matched);
+    out.counts.emplace_back("match_distance_after", rs.match_distance_after);
+  }
+
+  // Each landmark snapped to the face vertex best matching its position and normal.
+  const std::vector<glm::vec3> xn = vertex_normals(x, maskle.triangles);
+  std::vector<uint32_t> near;
+  const float nw = 0.3f * S;
+  for (int k = 0; k < marker_count; ++k) {
+    const uint32_t l = maskle.landmarks[k];
+    fine.tree->nearest(x[l], 8, near);
+    float bestc = std::numeric_limits<float>::infinity();
+    uint32_t pick = near.empty() ? 0 : near[0];
+    for (uint32_t q : near) {
+      const glm::vec3 dn = rn[q] - xn[l];
+      const glm::vec3 dp = rp[q] - x[l];
+      const float c = glm::dot(dp, dp) + nw * nw * glm::dot(dn, dn);
+      if (c < bestc) {
+        bestc = c;
+        pick = q;
+      }
+    }
+    out.markers[k] = first[region[pick]];
+    out.points[k] = face.positions[out.markers[k]];
+    const float plane = std::fabs(glm::dot(x[l] - rp[pick], rn[pick])) / S;
+    const float off = glm::length(x[l] - rp[pick]) / S;
+    // Confidence: the rigid fit's quality and how well the fitted landmark lies on the face.
+    const float c = (1.0f - best.unmatched) * std::exp(-(plane / 0.05f) * (plane / 0.05f)) *
+                    std::exp(-(off / 0.25f) * (off / 0.25f));
+    out.confidence[k] = std::clamp(c, 0.0f, 1.0f);
+  }
+  out.face_size = face_frame(out.points).size;
+  float worst = 1.0f;
+  int worst_k = 0;
+  for (int k = 0; k < marker_count; ++k)
+    if (out.confidence[k] < worst) {
+      worst = out.confidence[k];
+      worst_k = k;
+    }
+  if (worst < options.min_confidence)
+    refuse(file, std::string("marker ") + marker_names()[worst_k] +
+                     fmt(" confidence %.2f below %.2f", worst, options.min_confidence));
+  try {
+    check_marker_geometry(out.points, out.orientation[2], file);
+  } catch (const Error& e) {
+    refuse(file, "the markers found fail the marker checks (" + std::string(e.what()) + ")");
+  }
+  out.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  return out;
+}
+
+}  // namespace maskle
