@@ -104,8 +104,8 @@ int main(int argc, char** argv) {
     vs.push_back({"rot20cm", 100.0f * (rot(0, -20.0f) * rot(1, 18.0f)), glm::vec3(-7.0f, 150.0f, 0.0f), 100.0f});
   }
 
-  std::printf("| face | vertices | max err mm | median err mm | max err %% eye | median err %% eye | worst marker | min conf | search s | fit given %% | fit found %% | diff pp |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("| face | vertices | max err mm | median err mm | max err %% eye | median err %% eye | worst marker | min conf | residual | unmatched | search s | fit given %% | fit found %% | diff pp |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::vector<double> all_pct;
   for (const std::string& dir : dirs) {
     const std::string name = fs::path(dir).filename().string();
@@ -160,9 +160,10 @@ int main(int argc, char** argv) {
           fitcols = std::string(" fit failed: ") + e.what() + " | | |";
         }
       }
-      std::printf("| %s | %zu | %.2f | %.2f | %.2f | %.2f | %s | %.2f | %.3f |%s\n", label.c_str(),
+      std::printf("| %s | %zu | %.2f | %.2f | %.2f | %.2f | %s | %.2f | %.3f | %.3f | %.3f |%s\n", label.c_str(),
                   face.mesh.positions.size(), 1000.0 * sorted.back() / v.unit, 1000.0 * med / v.unit,
-                  100.0 * sorted.back() / eye, 100.0 * med / eye, marker_names()[worst], minc, secs, fitcols.c_str());
+                  100.0 * sorted.back() / eye, 100.0 * med / eye, marker_names()[worst], minc, ms.residual, ms.unmatched,
+                  secs, fitcols.c_str());
       std::fflush(stdout);
     }
   }

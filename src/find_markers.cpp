@@ -5,12 +5,15 @@
 //     relative to the mesh's height, the head's crown is the top of the mesh, the eyes 1.7 S below
 //     it and the nose tip the most forward point of the band below the eyes; rotations of up to
 //     max_rotation_degrees about each axis seed the orientation.
-//  2. Rigid + uniform-scale ICP (Besl & McKay 1992) with point-to-plane targets (Chen & Medioni
-//     1992): each mask sample is matched to its nearest face vertex with a compatible normal, its
-//     target is its projection on that vertex's tangent plane, the farthest 20% are trimmed and the
-//     similarity is solved in closed form (Umeyama 1991). The cost of a pose is the truncated
-//     squared plane distance over all samples (unmatched samples count the truncation), in S units,
-//     so it compares poses of any scale; the best start wins and its residual and unmatched
+//  2. ICP (Besl & McKay 1992) with point-to-plane error (Chen & Medioni 1992): each mask sample
+//     is matched to its nearest face vertex with a compatible normal, the farthest 20% are
+//     trimmed, and one linearised Gauss-Newton step of the rotation, translation and (in the fine
+//     stage only) uniform scale is taken per round (the similarity of Umeyama 1991, solved for the
+//     plane distances instead of point pairs). The coarse starts keep their ladder scale (a free
+//     scale lets the mask shrink onto a part of a face it does not match); the best few are refined
+//     at scales between the ladder's steps, then with the scale free. The cost of a pose is the
+//     truncated squared plane distance over all samples (unmatched samples count the truncation),
+//     in S units, so it compares poses of any scale; the best wins, and its residual and unmatched
 //     fraction decide whether there is a face at all.
 //  3. The posed mask is registered non-rigidly (register.h, the landmarks left free) and each
 //     landmark is snapped to the face vertex that best matches its position and normal.
@@ -20,7 +23,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <memory>
 
@@ -58,41 +60,8 @@ struct Fit {
   double cost = std::numeric_limits<double>::infinity();  // mean truncated squared distance / S^2
   float residual = 0.0f;                                   // rms plane distance of matched / S
   float unmatched = 1.0f;
+  uint32_t start = 0;
 };
-
-// Least-squares similarity mapping src onto dst with weights (Umeyama 1991).
-bool umeyama(const std::vector<glm::vec3>& src, const std::vector<glm::vec3>& dst, Pose& out) {
-  const size_t n = src.size();
-  if (n < 4) return false;
-  Eigen::Vector3d ms(0, 0, 0), md(0, 0, 0);
-  for (size_t i = 0; i < n; ++i) {
-    ms += Eigen::Vector3d(src[i].x, src[i].y, src[i].z);
-    md += Eigen::Vector3d(dst[i].x, dst[i].y, dst[i].z);
-  }
-  ms /= double(n);
-  md /= double(n);
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  double var = 0.0;
-  for (size_t i = 0; i < n; ++i) {
-    Eigen::Vector3d a = Eigen::Vector3d(src[i].x, src[i].y, src[i].z) - ms;
-    Eigen::Vector3d b = Eigen::Vector3d(dst[i].x, dst[i].y, dst[i].z) - md;
-    cov += b * a.transpose();
-    var += a.squaredNorm();
-  }
-  if (!(var > 0.0)) return false;
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0.0) d(2, 2) = -1.0;
-  Eigen::Matrix3d r = svd.matrixU() * d * svd.matrixV().transpose();
-  double s = (svd.singularValues().asDiagonal() * d).trace() / var;
-  if (!(s > 0.0)) return false;
-  Eigen::Vector3d t = md - s * r * ms;
-  for (int c = 0; c < 3; ++c)
-    for (int k = 0; k < 3; ++k) out.rotation[c][k] = float(r(k, c));
-  out.scale = float(s);
-  out.translation = glm::vec3(float(t.x()), float(t.y()), float(t.z()));
-  return true;
-}
 
 // One matching pass of the samples under `pose`: plane distances (face-size units) or -1 when
 // unmatched (no face vertex near enough with a compatible normal).
@@ -155,7 +124,7 @@ Fit score(const std::vector<Match>& m, float tau) {
 // minimise sum ((x_i' - q_i) . n_i)^2 over a small rotation w, scale change d and shift u about
 // the samples' centroid c, x' = (1 + d) (x - c + w x (x - c)) + c + u; damped toward no motion.
 bool plane_step(const std::vector<glm::vec3>& x, const std::vector<glm::vec3>& q, const std::vector<glm::vec3>& n,
-                float S, Pose& pose) {
+                float S, bool fixed_scale, Pose& pose) {
   const size_t m = x.size();
   if (m < 8) return false;
   glm::dvec3 c(0.0);
@@ -168,7 +137,7 @@ bool plane_step(const std::vector<glm::vec3>& x, const std::vector<glm::vec3>& q
     const glm::dvec3 nn(n[i]);
     const glm::dvec3 rn = glm::cross(r, nn);
     Eigen::Matrix<double, 7, 1> J;
-    J << rn.x, rn.y, rn.z, glm::dot(r, nn), nn.x, nn.y, nn.z;
+    J << rn.x, rn.y, rn.z, fixed_scale ? 0.0 : glm::dot(r, nn), nn.x, nn.y, nn.z;
     const double e = glm::dot(glm::dvec3(x[i]) - glm::dvec3(q[i]), nn) / double(S);
     A += J * J.transpose();
     rhs -= J * e;
@@ -193,7 +162,7 @@ bool plane_step(const std::vector<glm::vec3>& x, const std::vector<glm::vec3>& q
 }
 
 Fit icp(const std::vector<glm::vec3>& sp, const std::vector<glm::vec3>& sn, Pose pose, const Target& target,
-        float template_size, int iterations, float d0, float d1) {
+        float template_size, int iterations, float d0, float d1, bool fixed_scale) {
   std::vector<Match> m;
   std::vector<glm::vec3> xs, qs, ns;
   std::vector<std::pair<float, uint32_t>> order;
@@ -216,7 +185,7 @@ Fit icp(const std::vector<glm::vec3>& sp, const std::vector<glm::vec3>& sn, Pose
       qs.push_back(m[o.second].point);
       ns.push_back(m[o.second].normal);
     }
-    if (!plane_step(xs, qs, ns, S, pose)) break;
+    if (!plane_step(xs, qs, ns, S, fixed_scale, pose)) break;
   }
   match_samples(sp, sn, pose, target, pose.scale * template_size, 0.25f, 0.5f, m);
   Fit f = score(m, 0.1f);
@@ -266,16 +235,19 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
       n.push_back(mask_normals[surface[i]]);
     }
   };
-  std::vector<glm::vec3> coarse_p, coarse_n, fine_p, fine_n;
-  samples(200, coarse_p, coarse_n);
-  samples(1500, fine_p, fine_n);
-  // The template's nose tip: its most forward vertex near the midline, in its own frame.
+  std::vector<glm::vec3> coarse_p, coarse_n, fine_p, fine_n, mid_p, mid_n;
+  samples(100, coarse_p, coarse_n);
+  samples(1000, fine_p, fine_n);
+  samples(500, mid_p, mid_n);
+  // The template's nose tip: found as on the face (most forward point of the band below the eyes
+  // near the midline), in the mask's own frame (+Z front, +Y up).
+  const float eye_t = 0.25f * (lm[eye_left_inner].y + lm[eye_left_outer].y + lm[eye_right_inner].y + lm[eye_right_outer].y);
   glm::vec3 nose_t(0.0f, 0.0f, -std::numeric_limits<float>::infinity());
   for (uint32_t v : surface) {
-    const glm::vec3 p = glm::transpose(glm::mat3(tf.x, tf.y, tf.z)) * (maskle.positions[v] - tf.origin);
-    if (std::fabs(p.x) < 0.3f * St && p.z > nose_t.z) nose_t = p;
+    const glm::vec3& p = maskle.positions[v];
+    if (std::fabs(p.x - tf.origin.x) < 0.5f * St && p.y > eye_t - 1.1f * St && p.y < eye_t + 0.1f * St && p.z > nose_t.z)
+      nose_t = p;
   }
-  nose_t = tf.origin + glm::mat3(tf.x, tf.y, tf.z) * nose_t;
 
   // The welded face and a point subset for the coarse search.
   const Weld weld = weld_by_position(face.positions);
@@ -305,7 +277,7 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   const std::vector<glm::mat3> seeds = {glm::mat3(1.0f),      axis_rotation(1, a),  axis_rotation(1, -a),
                                         axis_rotation(0, a),  axis_rotation(0, -a), axis_rotation(2, a),
                                         axis_rotation(2, -a)};
-  for (float rel = 0.03f; rel < 0.45f; rel *= 1.3f) {
+  for (float rel = 0.03f; rel < 0.45f; rel *= 1.2f) {
     const float S = rel * height;
     const float eye_y = b.max.y - 1.7f * S;
     glm::vec3 cap(0.0f);
@@ -330,19 +302,15 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
       starts.push_back(p);
     }
   }
-  if (std::getenv("FM_IDENT")) { starts.clear(); starts.push_back(Pose()); Pose q; q.scale=0.9f; starts.push_back(q); q.scale=1.0f; q.translation=glm::vec3(0,0.01f,0); starts.push_back(q);}
   if (starts.empty()) refuse(file, "no head at the top of the mesh");
   out.hypotheses = uint32_t(starts.size());
 
   std::vector<Fit> fits;
-  for (const Pose& p : starts) fits.push_back(icp(coarse_p, coarse_n, p, coarse, St, 15, 0.6f, 0.25f));
+  for (const Pose& p : starts) {
+    fits.push_back(icp(coarse_p, coarse_n, p, coarse, St, 10, 0.6f, 0.25f, true));
+    fits.back().start = uint32_t(fits.size() - 1);
+  }
   std::sort(fits.begin(), fits.end(), [](const Fit& x, const Fit& y) { return x.cost < y.cost; });
-  if (std::getenv("FM_DEBUG"))
-    for (size_t i = 0; i < fits.size(); ++i)
-      std::fprintf(stderr, "start s=%.3f t=(%.3f %.3f %.3f)  fit %zu: cost %.4f res %.3f unm %.3f s=%.3f t=(%.3f %.3f %.3f)\n",
-                   starts[i].scale, starts[i].translation.x, starts[i].translation.y, starts[i].translation.z, i,
-                   fits[i].cost, fits[i].residual, fits[i].unmatched, fits[i].pose.scale, fits[i].pose.translation.x,
-                   fits[i].pose.translation.y, fits[i].pose.translation.z);
 
   // Fine: the face region around the best poses, all of its vertices, more samples.
   Fit best;
@@ -366,14 +334,24 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   fine.positions = &rp;
   fine.normals = &rn;
   fine.tree = std::make_unique<PointTree>(rp);
+  // Per kept pose: the scale between the ladder's steps at fixed scale (a free scale lets the mask
+  // shrink onto a part of a face it does not match), then the similarity from the best of them.
   for (size_t i = 0; i < keep; ++i) {
-    Fit f = icp(fine_p, fine_n, fits[i].pose, fine, St, 20, 0.3f, 0.2f);
-    if (f.cost < best.cost) best = f;
+    Fit bi;
+    for (float f : {0.85f, 0.92f, 1.0f, 1.08f, 1.17f}) {
+      Pose p = fits[i].pose;
+      p.scale *= f;
+      p.translation = fits[i].pose.translation + (1.0f - f) * fits[i].pose.scale * (fits[i].pose.rotation * nose_t);
+      Fit r = icp(mid_p, mid_n, p, fine, St, 8, 0.4f, 0.25f, true);
+      if (r.cost < bi.cost) bi = r;
+    }
+    Fit r = icp(fine_p, fine_n, bi.pose, fine, St, 12, 0.3f, 0.2f, false);
+    if (r.cost < best.cost) best = r;
   }
   out.residual = best.residual;
   out.unmatched = best.unmatched;
   out.scale = best.pose.scale;
-  out.orientation = best.pose.rotation * glm::mat3(tf.x, tf.y, tf.z);
+  out.orientation = best.pose.rotation;  // the mask's own frame is left, up, front
   out.translation = best.pose.translation;
   out.counts.emplace_back("hypotheses", double(out.hypotheses));
   out.counts.emplace_back("region_vertices", double(rp.size()));

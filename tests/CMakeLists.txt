@@ -19,6 +19,7 @@ add_executable(maskle_tests
   compare_test.cpp
   batch_test.cpp
   preview_test.cpp
+  find_markers_test.cpp
 )
 # Draco's and meshoptimizer's encoders make the compressed inputs of gltf_io_test.cpp. TinyGLTF
 # before draco: Debian's libdraco.so also exports tinygltf symbols (its own, older copy), and the

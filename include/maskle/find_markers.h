@@ -22,9 +22,9 @@ struct MarkerSearchOptions {
   float max_rotation_degrees = 20.0f;
   // The face is refused (Error(fit)) when the rigid fit of the mask is worse than these (face-size
   // units S = mouth centre to eye centre; set from the bench faces with a wide margin, see the doc).
-  float max_residual = 0.5f;        // rms point-to-plane distance of the matched mask samples / S
-  float max_unmatched = 0.9f;       // fraction of mask samples without a compatible face point
-  float min_confidence = 0.0f;       // any marker below: refused
+  float max_residual = 0.09f;       // rms point-to-plane distance of the matched mask samples / S
+  float max_unmatched = 0.25f;      // fraction of mask samples without a compatible face point
+  float min_confidence = 0.1f;       // any marker below: refused
   bool refine = true;                // non-rigid registration after the rigid fit (off: rigid only)
 };
 

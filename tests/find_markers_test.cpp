@@ -1,0 +1,190 @@
+// The automatic marker search (find_markers.h) on heads with known landmark positions, moved out
+// of the glTF convention, and on shapes that are not faces.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <string>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "helpers.h"
+#include "maskle/error.h"
+#include "maskle/find_markers.h"
+#include "maskle/gltf_io.h"
+
+using namespace maskle;
+
+namespace {
+
+const std::string root = MASKLE_TEST_DATA;
+
+const Maskle& default_maskle() {
+  static const Maskle m = load_maskle(root + "/maskles/default.glb");
+  return m;
+}
+
+glm::mat3 rotation(float x_deg, float y_deg, float z_deg) {
+  auto r = [](float d, glm::vec3 a) { return glm::mat3(glm::rotate(glm::mat4(1.0f), glm::radians(d), a)); };
+  return r(z_deg, {0, 0, 1}) * r(y_deg, {0, 1, 0}) * r(x_deg, {1, 0, 0});
+}
+
+// x -> scale * r * x + shift, normals recomputed.
+TriMesh moved(TriMesh m, const glm::mat3& r, float scale, const glm::vec3& shift) {
+  for (glm::vec3& p : m.positions) p = scale * (r * p) + shift;
+  m.normals = vertex_normals(m.positions, m.triangles);
+  return m;
+}
+
+void append(TriMesh& to, const TriMesh& add) {
+  const uint32_t base = uint32_t(to.positions.size());
+  to.positions.insert(to.positions.end(), add.positions.begin(), add.positions.end());
+  for (const glm::uvec3& t : add.triangles) to.triangles.push_back(t + glm::uvec3(base));
+}
+
+// A head made in code: the default Maskle's mask (its vertices first, so the landmarks are its
+// marker vertices) and a ball as the crown above and behind the forehead, the top of the head
+// 1.7 S above the eyes as on the MakeHuman heads.
+TriMesh mask_head(const Maskle& m) {
+  TriMesh head;
+  head.positions = m.positions;
+  head.triangles = m.triangles;
+  MarkerPoints lm;
+  for (int k = 0; k < marker_count; ++k) lm[k] = m.positions[m.landmarks[k]];
+  const FaceFrame f = face_frame(lm);
+  const float eye_y = 0.25f * (lm[eye_left_inner].y + lm[eye_left_outer].y + lm[eye_right_inner].y + lm[eye_right_outer].y);
+  const float r = 0.6f * f.size;
+  append(head, test::icosphere(3, r, glm::vec3(f.origin.x, eye_y + 1.7f * f.size - r, f.origin.z - 1.2f * f.size)));
+  head.normals = vertex_normals(head.positions, head.triangles);
+  return head;
+}
+
+float outer_eye_distance(const MarkerPoints& p) { return glm::length(p[eye_left_outer] - p[eye_right_outer]); }
+
+void expect_found(const TriMesh& face, const MarkerPoints& truth, float tolerance, const std::string& what) {
+  MarkerSearch s;
+  try {
+    s = find_markers(face, default_maskle(), what);
+  } catch (const Error& e) {
+    FAIL() << what << ": " << e.what();
+  }
+  const float eye = outer_eye_distance(truth);
+  for (int k = 0; k < marker_count; ++k) {
+    EXPECT_LE(glm::length(face.positions[s.markers[k]] - truth[k]), tolerance * eye)
+        << what << ": " << marker_names()[k];
+    EXPECT_EQ(s.points[k], face.positions[s.markers[k]]);
+    EXPECT_GE(s.confidence[k], MarkerSearchOptions().min_confidence) << marker_names()[k];
+    EXPECT_LE(s.confidence[k], 1.0f);
+  }
+  std::printf("%s: residual %.3f unmatched %.3f\n", what.c_str(), s.residual, s.unmatched);
+}
+
+void expect_refused(const TriMesh& shape, const std::string& what) {
+  try {
+    MarkerSearch s = find_markers(shape, default_maskle(), what);
+    ADD_FAILURE() << what << ": markers found on a shape that is no face (residual " << s.residual << ", unmatched "
+                  << s.unmatched << ")";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::fit) << e.what();
+    EXPECT_EQ(e.file(), what);
+    EXPECT_EQ(e.field(), "markers");
+    EXPECT_NE(std::string(e.what()).find("no face found: "), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << "one line";
+    std::printf("%s: %s\n", what.c_str(), e.what());
+  }
+}
+
+MarkerPoints moved_points(const MarkerPoints& p, const glm::mat3& r, float scale, const glm::vec3& shift) {
+  MarkerPoints out;
+  for (int k = 0; k < marker_count; ++k) out[k] = scale * (r * p[k]) + shift;
+  return out;
+}
+
+struct Example {
+  TriMesh mesh;
+  MarkerPoints truth;
+};
+const Example& neutral_example() {
+  static const Example e = [] {
+    Example x;
+    FaceScene f = load_face(root + "/examples/mh_neutral/face.glb");
+    MarkerIndices mk = load_markers(root + "/examples/mh_neutral/markers.json", uint32_t(f.mesh.positions.size()));
+    x.mesh = f.mesh;
+    for (int k = 0; k < marker_count; ++k) x.truth[k] = f.mesh.positions[mk[k]];
+    return x;
+  }();
+  return e;
+}
+
+}  // namespace
+
+TEST(FindMarkers, MaskHeadInTheConvention) {
+  const Maskle& m = default_maskle();
+  const TriMesh head = mask_head(m);
+  MarkerPoints truth;
+  for (int k = 0; k < marker_count; ++k) truth[k] = m.positions[m.landmarks[k]];
+  expect_found(head, truth, 0.02f, "mask head");
+}
+
+TEST(FindMarkers, MaskHeadRotatedScaledMoved) {
+  const Maskle& m = default_maskle();
+  MarkerPoints truth;
+  for (int k = 0; k < marker_count; ++k) truth[k] = m.positions[m.landmarks[k]];
+  const struct {
+    glm::vec3 deg;
+    float scale;
+    glm::vec3 shift;
+  } cases[] = {{{15, -12, 10}, 100.0f, {20, -300, 7}}, {{-18, 8, -14}, 1.0f, {0.5f, 1.2f, -0.3f}}, {{0, 20, 0}, 0.01f, {0, 0, 0}}};
+  for (const auto& c : cases) {
+    const glm::mat3 r = rotation(c.deg.x, c.deg.y, c.deg.z);
+    const TriMesh head = moved(mask_head(m), r, c.scale, c.shift);
+    expect_found(head, moved_points(truth, r, c.scale, c.shift), 0.02f,
+                 "mask head rotated " + std::to_string(int(c.deg.x)) + "/" + std::to_string(int(c.deg.y)) + "/" +
+                     std::to_string(int(c.deg.z)));
+  }
+}
+
+TEST(FindMarkers, ExampleFaceRotatedInCentimetres) {
+  const Example& e = neutral_example();
+  const glm::mat3 r = rotation(-14, 17, 9);
+  const TriMesh face = moved(e.mesh, r, 100.0f, {12, 140, -30});
+  expect_found(face, moved_points(e.truth, r, 100.0f, {12, 140, -30}), 0.05f, "mh_neutral rotated, cm");
+}
+
+TEST(FindMarkers, OrientationAndScaleOfTheFace) {
+  const Example& e = neutral_example();
+  const glm::mat3 r = rotation(10, -15, 0);
+  const TriMesh face = moved(e.mesh, r, 2.0f, {0, 0, 0});
+  const MarkerSearch s = find_markers(face, default_maskle(), "face");
+  EXPECT_GT(glm::dot(s.orientation[2], r * glm::vec3(0, 0, 1)), std::cos(glm::radians(5.0f))) << "front";
+  EXPECT_GT(glm::dot(s.orientation[1], r * glm::vec3(0, 1, 0)), std::cos(glm::radians(5.0f))) << "up";
+  EXPECT_NEAR(s.scale, 2.0f, 0.1f) << "the default Maskle is the neutral face's own region";
+  EXPECT_NEAR(s.face_size, 2.0f * face_frame(e.truth).size, 0.1f * face_frame(e.truth).size);
+}
+
+TEST(FindMarkers, SphereIsNoFace) { expect_refused(test::icosphere(4, 0.12f, {0, 1.6f, 0}), "sphere"); }
+
+TEST(FindMarkers, BoxIsNoFace) {
+  // A hand-sized box: six grids, outward normals.
+  TriMesh box;
+  const float h = 0.05f;
+  for (int axis = 0; axis < 3; ++axis)
+    for (float side : {-1.0f, 1.0f}) {
+      TriMesh g = test::grid(12, 12, -h, h, -h, h, side * h);
+      for (glm::vec3& p : g.positions) {
+        glm::vec3 q = p;
+        if (side < 0) q.x = -q.x;  // keep the winding outward
+        p = axis == 2 ? q : axis == 0 ? glm::vec3(q.z, q.x, q.y) : glm::vec3(q.y, q.z, q.x);
+      }
+      append(box, g);
+    }
+  box.normals = vertex_normals(box.positions, box.triangles);
+  expect_refused(box, "box");
+}
+
+TEST(FindMarkers, FaceSeenFromBehindIsRefused) {
+  const Example& e = neutral_example();
+  expect_refused(moved(e.mesh, rotation(0, 180, 0), 1.0f, {0, 0, 0}), "face from behind");
+}
+
+TEST(FindMarkers, EmptyMeshIsRefused) { expect_refused(TriMesh{}, "empty"); }
