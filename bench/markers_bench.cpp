@@ -57,7 +57,7 @@ void apply(const Variant& v, TriMesh& m) {
 double fit_score(const FaceScene& face, const MarkerIndices& mk, const Maskle& maskle, const SkinnedMesh& gold,
                  const std::string& gold_file) {
   FitOptions o = fit_options_for(Method::maskle);
-  FitResult r = fit_face(face, mk, maskle, o);
+  FitResult r = fit_face(face.mesh, face.path, mk, maskle, o);
   SkinnedMesh res;
   res.mesh = face.mesh;
   res.joint_names = r.rig.joint_names;

@@ -160,7 +160,7 @@ TEST(BakeFromFace, FittingTheBakedMaskleOntoItsFaceReproducesTheGold) {
   const SkinnedMesh& gold = neutral_gold().gold;
   const FaceScene face = load_face(example + "/face.glb");
   ASSERT_EQ(face.mesh.positions.size(), gold.mesh.positions.size());
-  const FitResult r = fit_face(face, neutral_gold().markers, baked_neutral(), fit_options_for(Method::maskle));
+  const FitResult r = fit_face(face.mesh, face.path, neutral_gold().markers, baked_neutral(), fit_options_for(Method::maskle));
   SkinnedMesh result;
   result.mesh = face.mesh;
   result.joint_names = r.rig.joint_names;

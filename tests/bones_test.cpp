@@ -151,7 +151,7 @@ void expect_joints_near_gold(const std::string& example, float bound, const std:
   const FaceScene face = load_face(dir + "/face.glb");
   const MarkerIndices markers = load_markers(dir + "/markers.json", uint32_t(face.mesh.positions.size()));
   const Maskle m = load_maskle(std::string(MASKLE_TEST_DATA) + "/maskles/default.glb");
-  const FitResult r = fit_face(face, markers, m, fit_options_for(Method::maskle));
+  const FitResult r = fit_face(face.mesh, face.path, markers, m, fit_options_for(Method::maskle));
   const SkinnedMesh gold = load_skinned(dir + "/gold.glb");
   MarkerPoints pts;
   for (int k = 0; k < marker_count; ++k) pts[k] = face.mesh.positions[markers[k]];

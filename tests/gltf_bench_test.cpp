@@ -1,5 +1,5 @@
 // Tests of the glTF adapter on two real faces of the bench data (MASKLE_BENCH_DIR, see
-// bench_dir() in gltf_builder.h; skipped without it): the MakeHuman face and its gold rig, and
+// bench_dir() in helpers.h; skipped without it): the MakeHuman face and its gold rig, and
 // the Bento face with a second triangle mesh, read, rigged, written and read back.
 #include <gtest/gtest.h>
 

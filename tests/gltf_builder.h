@@ -27,6 +27,7 @@
 #include <glm/vec3.hpp>
 #include <nlohmann/json.hpp>
 
+#include "helpers.h"
 #include "maskle/error.h"
 #include "maskle/file_util.h"
 #include "maskle/gltf_io.h"
@@ -276,15 +277,7 @@ inline void expect_input_error(const std::string& path, const std::vector<std::s
   EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << what << ": one line: " << e.what();
 }
 
-// The bench data folder (cases/<case>/face.glb, gold.glb, ...): the environment variable
-// MASKLE_BENCH_DIR when set, else the compile definition MASKLE_BENCH_DIR, else "" (none).
-inline std::string bench_dir() {
-  if (const char* env = std::getenv("MASKLE_BENCH_DIR")) return env;
-#ifdef MASKLE_BENCH_DIR
-  return MASKLE_BENCH_DIR;
-#else
-  return "";
-#endif
-}
+// The bench data folder: tests/helpers.h.
+using test::bench_dir;
 
 }  // namespace maskle::gltf_test
