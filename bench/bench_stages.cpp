@@ -349,11 +349,13 @@ int main(int argc, char** argv) {
     reg("bones", BM_Bones);
     for (int j : {1, 2})
       benchmark::RegisterBenchmark(("transfer" + s + "/threads:" + std::to_string(j)).c_str(), BM_Transfer, k, j)
-          ->Unit(benchmark::kMillisecond)->UseRealTime();
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
     reg("adjacency", BM_Adjacency);
     for (int j : {1, 2})
       benchmark::RegisterBenchmark(("smoothing" + s + "/threads:" + std::to_string(j)).c_str(), BM_Smoothing, k, j)
-          ->Unit(benchmark::kMillisecond)->UseRealTime();
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
     reg("skin", BM_Skin);
     reg("write", BM_Write);
     reg("write_unchanged", BM_WriteUnchanged);

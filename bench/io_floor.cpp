@@ -20,9 +20,12 @@ int main(int argc, char** argv) {
   int repeat = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "-i" && i + 1 < argc) input = argv[++i];
-    else if (a == "-o" && i + 1 < argc) output = argv[++i];
-    else if (a == "--repeat" && i + 1 < argc) repeat = std::atoi(argv[++i]);
+    if (a == "-i" && i + 1 < argc)
+      input = argv[++i];
+    else if (a == "-o" && i + 1 < argc)
+      output = argv[++i];
+    else if (a == "--repeat" && i + 1 < argc)
+      repeat = std::atoi(argv[++i]);
     else {
       std::fprintf(stderr, "usage: maskle_io_floor -i face.glb -o out.glb [--repeat N]\n");
       return 1;

@@ -108,12 +108,18 @@ inline maskle::TriMesh split(const maskle::TriMesh& in, uint32_t k) {
     for (uint32_t j = 0; j <= k; ++j)
       for (uint32_t i = 0; i + j <= k; ++i) {
         uint32_t id;
-        if (i == 0 && j == 0) id = a;
-        else if (i == k) id = b;
-        else if (j == k) id = c;
-        else if (j == 0) id = edge_vertex(a, b, i);
-        else if (i == 0) id = edge_vertex(a, c, j);
-        else if (i + j == k) id = edge_vertex(b, c, j);
+        if (i == 0 && j == 0)
+          id = a;
+        else if (i == k)
+          id = b;
+        else if (j == k)
+          id = c;
+        else if (j == 0)
+          id = edge_vertex(a, b, i);
+        else if (i == 0)
+          id = edge_vertex(a, c, j);
+        else if (i + j == k)
+          id = edge_vertex(b, c, j);
         else {
           id = uint32_t(out.positions.size());
           const glm::vec3 &pa = in.positions[a], &pb = in.positions[b], &pc = in.positions[c];
@@ -123,9 +129,9 @@ inline maskle::TriMesh split(const maskle::TriMesh& in, uint32_t k) {
                                      float((wa * pa.z + wb * pb.z + wc * pc.z) * inv));
           if (normals) {
             const glm::vec3 &na = in.normals[a], &nb = in.normals[b], &nc = in.normals[c];
-            out.normals.push_back(unit(glm::vec3(float(wa * na.x + wb * nb.x + wc * nc.x),
-                                                 float(wa * na.y + wb * nb.y + wc * nc.y),
-                                                 float(wa * na.z + wb * nb.z + wc * nc.z))));
+            out.normals.push_back(
+                unit(glm::vec3(float(wa * na.x + wb * nb.x + wc * nc.x), float(wa * na.y + wb * nb.y + wc * nc.y),
+                               float(wa * na.z + wb * nb.z + wc * nc.z))));
           }
         }
         at(i, j) = id;
@@ -184,8 +190,12 @@ inline void write_glb(const maskle::TriMesh& m, const std::string& path) {
   json attrs = {{"POSITION", 0}};
   json views = json::array(), accessors = json::array();
   views.push_back({{"buffer", 0}, {"byteOffset", pos_off}, {"byteLength", nv * 12}, {"target", 34962}});
-  accessors.push_back({{"bufferView", 0}, {"componentType", 5126}, {"count", nv}, {"type", "VEC3"},
-                       {"min", {b.min.x, b.min.y, b.min.z}}, {"max", {b.max.x, b.max.y, b.max.z}}});
+  accessors.push_back({{"bufferView", 0},
+                       {"componentType", 5126},
+                       {"count", nv},
+                       {"type", "VEC3"},
+                       {"min", {b.min.x, b.min.y, b.min.z}},
+                       {"max", {b.max.x, b.max.y, b.max.z}}});
   if (normals) {
     attrs["NORMAL"] = 1;
     views.push_back({{"buffer", 0}, {"byteOffset", nrm_off}, {"byteLength", nv * 12}, {"target", 34962}});
@@ -235,12 +245,18 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
-    if (a == "-i") input = next();
-    else if (a == "-m") markers_path = next();
-    else if (a == "-o") out_dir = next();
-    else if (a == "--split") k = uint32_t(std::stoul(next()));
-    else if (a == "--times") k = 1u << std::stoul(next());
-    else if (a == "--target-vertices") target = std::stoull(next());
+    if (a == "-i")
+      input = next();
+    else if (a == "-m")
+      markers_path = next();
+    else if (a == "-o")
+      out_dir = next();
+    else if (a == "--split")
+      k = uint32_t(std::stoul(next()));
+    else if (a == "--times")
+      k = 1u << std::stoul(next());
+    else if (a == "--target-vertices")
+      target = std::stoull(next());
     else {
       std::fprintf(stderr,
                    "usage: make_dense_face -i face.glb -m markers.json -o DIR [--split K | --times N | "

@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <string>
@@ -73,19 +74,30 @@ double fit_score(const FaceScene& face, const MarkerIndices& mk, const Maskle& m
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string cases = "/work/shared/bench/cases", maskles = MASKLE_SOURCE_DIR "/maskles";
+  const char* bench_env = std::getenv("MASKLE_BENCH_DIR");
+  std::string cases = std::string(bench_env ? bench_env : MASKLE_SOURCE_DIR "/../shared/bench") + "/cases";
+  std::string maskles = MASKLE_SOURCE_DIR "/maskles";
   std::vector<std::string> extra, only;
   bool fit = true, variants = true;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
-    if (a == "--cases" && i + 1 < argc) cases = argv[++i];
-    else if (a == "--maskles" && i + 1 < argc) maskles = argv[++i];
-    else if (a == "--extra" && i + 1 < argc) extra.push_back(argv[++i]);
-    else if (a == "--only" && i + 1 < argc) only.push_back(argv[++i]);
-    else if (a == "--no-fit") fit = false;
-    else if (a == "--no-variants") variants = false;
+    if (a == "--cases" && i + 1 < argc)
+      cases = argv[++i];
+    else if (a == "--maskles" && i + 1 < argc)
+      maskles = argv[++i];
+    else if (a == "--extra" && i + 1 < argc)
+      extra.push_back(argv[++i]);
+    else if (a == "--only" && i + 1 < argc)
+      only.push_back(argv[++i]);
+    else if (a == "--no-fit")
+      fit = false;
+    else if (a == "--no-variants")
+      variants = false;
     else {
-      std::fprintf(stderr, "usage: %s [--cases DIR] [--maskles DIR] [--extra DIR]... [--only NAME]... [--no-fit] [--no-variants]\n", argv[0]);
+      std::fprintf(
+          stderr,
+          "usage: %s [--cases DIR] [--maskles DIR] [--extra DIR]... [--only NAME]... [--no-fit] [--no-variants]\n",
+          argv[0]);
       return 1;
     }
   }
@@ -104,7 +116,9 @@ int main(int argc, char** argv) {
     vs.push_back({"rot20cm", 100.0f * (rot(0, -20.0f) * rot(1, 18.0f)), glm::vec3(-7.0f, 150.0f, 0.0f), 100.0f});
   }
 
-  std::printf("| face | vertices | max err mm | median err mm | max err %% eye | median err %% eye | worst marker | min conf | residual | unmatched | search s | fit given %% | fit found %% | diff pp |\n");
+  std::printf(
+      "| face | vertices | max err mm | median err mm | max err %% eye | median err %% eye | worst marker | min conf | "
+      "residual | unmatched | search s | fit given %% | fit found %% | diff pp |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   std::vector<double> all_pct;
   for (const std::string& dir : dirs) {
@@ -132,7 +146,8 @@ int main(int argc, char** argv) {
         continue;
       }
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      const float eye = glm::length(face.mesh.positions[given[eye_left_outer]] - face.mesh.positions[given[eye_right_outer]]);
+      const float eye =
+          glm::length(face.mesh.positions[given[eye_left_outer]] - face.mesh.positions[given[eye_right_outer]]);
       std::vector<double> err(marker_count);
       int worst = 0;
       float minc = 1.0f;
@@ -162,8 +177,8 @@ int main(int argc, char** argv) {
       }
       std::printf("| %s | %zu | %.2f | %.2f | %.2f | %.2f | %s | %.2f | %.3f | %.3f | %.3f |%s\n", label.c_str(),
                   face.mesh.positions.size(), 1000.0 * sorted.back() / v.unit, 1000.0 * med / v.unit,
-                  100.0 * sorted.back() / eye, 100.0 * med / eye, marker_names()[worst], minc, ms.residual, ms.unmatched,
-                  secs, fitcols.c_str());
+                  100.0 * sorted.back() / eye, 100.0 * med / eye, marker_names()[worst], minc, ms.residual,
+                  ms.unmatched, secs, fitcols.c_str());
       std::fflush(stdout);
     }
   }

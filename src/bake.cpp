@@ -19,7 +19,8 @@ std::vector<float> normalised_rows(const std::vector<float>& w, size_t nj) {
   for (size_t v = 0; v * nj < w.size(); ++v) {
     double s = 0.0;
     for (size_t j = 0; j < nj; ++j) s += std::max(0.0f, w[v * nj + j]);
-    for (size_t j = 0; j < nj; ++j) out[v * nj + j] = s > 0 ? float(std::max(0.0f, w[v * nj + j]) / s) : (j == 0 ? 1.0f : 0.0f);
+    for (size_t j = 0; j < nj; ++j)
+      out[v * nj + j] = s > 0 ? float(std::max(0.0f, w[v * nj + j]) / s) : (j == 0 ? 1.0f : 0.0f);
   }
   return out;
 }
@@ -116,7 +117,8 @@ Maskle bake_from_face(const SkinnedMesh& gold, const MarkerIndices& markers, con
   m.triangles = triangulate_faces(m.faces);
   for (int k = 0; k < marker_count; ++k) {
     if (new_id[markers[k]] < 0)
-      throw input_error(gold_file, std::string("markers.") + marker_names()[k], "the marker vertex is in no triangle of the mask region");
+      throw input_error(gold_file, std::string("markers.") + marker_names()[k],
+                        "the marker vertex is in no triangle of the mask region");
     m.landmarks[k] = uint32_t(new_id[markers[k]]);
   }
   const std::vector<int> order = joint_order(gold, root);

@@ -1,8 +1,8 @@
 // Comparison with a gold-standard rig: the measure of Evans et al. 2009, section 4 (mean absolute
 // weight difference per bone over a scored vertex set, averaged over the seven bones), with the
-// scored set and grouping of ../shared/bench/README.md ("Scoring"): joints map by name, every
-// non-facial joint is "rest", rows are renormalised, M = vertices where gold or result has a
-// facial weight above the threshold.
+// scored set and grouping of the benchmark's scoring rule (MASKLE_BENCH_DIR/README.md, "Scoring"): joints map by name,
+// every non-facial joint is "rest", rows are renormalised, M = vertices where gold or result has a facial weight above
+// the threshold.
 #include "maskle/compare.h"
 
 #include <filesystem>
@@ -17,8 +17,8 @@
 namespace maskle {
 
 const std::vector<std::string>& facial_bone_names() {
-  static const std::vector<std::string> names = {"upper_lip", "lower_lip", "mouth_corner_L", "mouth_corner_R",
-                                                 "brow_L",    "brow_R",    "jaw"};
+  static const std::vector<std::string> names = {"upper_lip", "lower_lip", "mouth_corner_L", "mouth_corner_R", "brow_L",
+                                                 "brow_R",    "jaw"};
   return names;
 }
 
@@ -87,7 +87,8 @@ CompareResult compare_skins(const SkinnedMesh& gold, const SkinnedMesh& result, 
     }
     if (std::max_element(a, a + 8) - a == std::max_element(b, b + 8) - b) ++agree;
   }
-  if (r.scored == 0) throw input_error(gold_file, "weights", "no vertex has a facial weight above the threshold in either rig");
+  if (r.scored == 0)
+    throw input_error(gold_file, "weights", "no vertex has a facial weight above the threshold in either rig");
   double total = 0.0;
   for (int c = 1; c < 8; ++c) {
     BoneScore s;
@@ -122,8 +123,9 @@ void use_gold_weights_f32(SkinnedMesh& gold, const std::string& path) {
   const std::string data = read_file(path);
   const size_t nv = gold.mesh.positions.size();
   if (data.size() != nv * 8 * sizeof(float))
-    throw input_error(path, "", "has " + std::to_string(data.size()) + " bytes; expected " + std::to_string(nv) +
-                                    " rows x 8 float32 columns for the gold mesh");
+    throw input_error(path, "",
+                      "has " + std::to_string(data.size()) + " bytes; expected " + std::to_string(nv) +
+                          " rows x 8 float32 columns for the gold mesh");
   gold.weights.resize(nv * 8);
   std::memcpy(gold.weights.data(), data.data(), data.size());  // little-endian hosts (x86-64, arm64)
   gold.joint_names = {"rest"};

@@ -15,7 +15,7 @@
 namespace maskle {
 
 std::string read_file(const std::string& path) {
-  struct stat st{};
+  struct stat st {};
   if (stat(path.c_str(), &st) != 0) throw input_error(path, "", std::string("cannot open: ") + std::strerror(errno));
   if (S_ISDIR(st.st_mode)) throw input_error(path, "", "is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
@@ -35,7 +35,9 @@ void write_file_atomic(const std::string& path, const std::string& data) {
   std::vector<char> name(tmpl.begin(), tmpl.end());
   name.push_back('\0');
   int fd = mkstemp(name.data());
-  if (fd < 0) throw Error(ExitCode::output, path, "", std::string("cannot create a file in ") + dir + ": " + std::strerror(errno));
+  if (fd < 0)
+    throw Error(ExitCode::output, path, "",
+                std::string("cannot create a file in ") + dir + ": " + std::strerror(errno));
   const char* p = data.data();
   size_t left = data.size();
   while (left > 0) {
@@ -71,7 +73,8 @@ void write_file_atomic(const std::string& path, const std::string& data) {
 
 bool same_file(const std::string& a, const std::string& b) {
   if (a == b) return true;
-  struct stat sa{}, sb{};
+  struct stat sa {
+  }, sb{};
   if (stat(a.c_str(), &sa) != 0 || stat(b.c_str(), &sb) != 0) return false;
   return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
 }

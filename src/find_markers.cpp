@@ -58,7 +58,7 @@ struct Target {
 struct Fit {
   Pose pose;
   double cost = std::numeric_limits<double>::infinity();  // mean truncated squared distance / S^2
-  float residual = 0.0f;                                   // rms plane distance of matched / S
+  float residual = 0.0f;                                  // rms plane distance of matched / S
   float unmatched = 1.0f;
   uint32_t start = 0;
 };
@@ -66,9 +66,9 @@ struct Fit {
 // One matching pass of the samples under `pose`: plane distances (face-size units) or -1 when
 // unmatched (no face vertex near enough with a compatible normal).
 struct Match {
-  glm::vec3 target{0.0f};  // projection on the tangent plane of the matched vertex
+  glm::vec3 target{0.0f};               // projection on the tangent plane of the matched vertex
   glm::vec3 point{0.0f}, normal{0.0f};  // the matched face vertex
-  float distance = -1.0f;  // point-to-plane / S, -1 = unmatched
+  float distance = -1.0f;               // point-to-plane / S, -1 = unmatched
 };
 
 void match_samples(const std::vector<glm::vec3>& sp, const std::vector<glm::vec3>& sn, const Pose& pose,
@@ -241,11 +241,13 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   samples(500, mid_p, mid_n);
   // The template's nose tip: found as on the face (most forward point of the band below the eyes
   // near the midline), in the mask's own frame (+Z front, +Y up).
-  const float eye_t = 0.25f * (lm[eye_left_inner].y + lm[eye_left_outer].y + lm[eye_right_inner].y + lm[eye_right_outer].y);
+  const float eye_t =
+      0.25f * (lm[eye_left_inner].y + lm[eye_left_outer].y + lm[eye_right_inner].y + lm[eye_right_outer].y);
   glm::vec3 nose_t(0.0f, 0.0f, -std::numeric_limits<float>::infinity());
   for (uint32_t v : surface) {
     const glm::vec3& p = maskle.positions[v];
-    if (std::fabs(p.x - tf.origin.x) < 0.5f * St && p.y > eye_t - 1.1f * St && p.y < eye_t + 0.1f * St && p.z > nose_t.z)
+    if (std::fabs(p.x - tf.origin.x) < 0.5f * St && p.y > eye_t - 1.1f * St && p.y < eye_t + 0.1f * St &&
+        p.z > nose_t.z)
       nose_t = p;
   }
 
@@ -274,8 +276,8 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   const float height = b.max.y - b.min.y;
   std::vector<Pose> starts;
   const float a = 0.75f * options.max_rotation_degrees;
-  const std::vector<glm::mat3> seeds = {glm::mat3(1.0f),      axis_rotation(1, a),  axis_rotation(1, -a),
-                                        axis_rotation(0, a),  axis_rotation(0, -a), axis_rotation(2, a),
+  const std::vector<glm::mat3> seeds = {glm::mat3(1.0f),     axis_rotation(1, a),  axis_rotation(1, -a),
+                                        axis_rotation(0, a), axis_rotation(0, -a), axis_rotation(2, a),
                                         axis_rotation(2, -a)};
   for (float rel = 0.03f; rel < 0.45f; rel *= 1.2f) {
     const float S = rel * height;

@@ -52,7 +52,8 @@ MarkerIndices parse_markers(const std::string& json_text, uint32_t vertex_count,
   }
   for (auto it = m.begin(); it != m.end(); ++it) {
     int k = marker_index(it.key());
-    if (k < 0) throw input_error(file, "markers." + it.key(), "unknown marker name (expected the ten names of docs/formats.md)");
+    if (k < 0)
+      throw input_error(file, "markers." + it.key(), "unknown marker name (expected the ten names of docs/formats.md)");
     const nlohmann::json& v = it.value();
     if (!v.is_number_integer() || v.get<int64_t>() < 0)
       throw input_error(file, "markers." + it.key(), "must be a non-negative integer vertex index");
@@ -97,8 +98,8 @@ static glm::vec3 mean_of(const MarkerPoints& p, std::initializer_list<int> ids) 
 
 FaceFrame face_frame(const MarkerPoints& p) {
   FaceFrame f;
-  glm::vec3 mouth = mean_of(p, {mouth_corner_left, mouth_corner_right, upper_lip_top, upper_lip_bottom,
-                                lower_lip_top, lower_lip_bottom});
+  glm::vec3 mouth = mean_of(
+      p, {mouth_corner_left, mouth_corner_right, upper_lip_top, upper_lip_bottom, lower_lip_top, lower_lip_bottom});
   glm::vec3 eyes = mean_of(p, {eye_left_inner, eye_left_outer, eye_right_inner, eye_right_outer});
   glm::vec3 left = mean_of(p, {mouth_corner_left, eye_left_inner, eye_left_outer});
   glm::vec3 right = mean_of(p, {mouth_corner_right, eye_right_inner, eye_right_outer});
@@ -120,8 +121,8 @@ void check_marker_geometry(const MarkerPoints& p, const glm::vec3& face_forward,
   for (int k = 0; k < marker_count; ++k)
     if (!std::isfinite(p[k].x) || !std::isfinite(p[k].y) || !std::isfinite(p[k].z))
       throw input_error(file, std::string("markers.") + marker_names()[k], "the vertex position is not finite");
-  glm::vec3 mouth = mean_of(p, {mouth_corner_left, mouth_corner_right, upper_lip_top, upper_lip_bottom,
-                                lower_lip_top, lower_lip_bottom});
+  glm::vec3 mouth = mean_of(
+      p, {mouth_corner_left, mouth_corner_right, upper_lip_top, upper_lip_bottom, lower_lip_top, lower_lip_bottom});
   glm::vec3 eyes = mean_of(p, {eye_left_inner, eye_left_outer, eye_right_inner, eye_right_outer});
   float size = glm::length(eyes - mouth);
   float extent = 0.0f;
@@ -138,7 +139,8 @@ void check_marker_geometry(const MarkerPoints& p, const glm::vec3& face_forward,
   }
   if (off_line < 1e-3f * extent) throw input_error(file, "markers", "degenerate: all ten markers lie on one line");
   float mouth_width = glm::length(p[mouth_corner_left] - p[mouth_corner_right]);
-  float eye_span = glm::length(mean_of(p, {eye_left_inner, eye_left_outer}) - mean_of(p, {eye_right_inner, eye_right_outer}));
+  float eye_span =
+      glm::length(mean_of(p, {eye_left_inner, eye_left_outer}) - mean_of(p, {eye_right_inner, eye_right_outer}));
   if (mouth_width < 1e-3f * extent || eye_span < 1e-3f * extent)
     throw input_error(file, "markers", "degenerate: the left and right markers coincide");
   // Left/right: the character's left is x of the face frame when z (= x cross y) looks where the

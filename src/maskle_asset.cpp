@@ -46,8 +46,7 @@ void validate_maskle(const Maskle& m, const std::string& file) {
   for (size_t f = 0; f < m.faces.size(); ++f) {
     const auto& face = m.faces[f];
     if (face.size() < 3 || face.size() > 4)
-      throw input_error(file, kFaces,
-                        "face " + str(f) + " has " + str(face.size()) + " corners (3 or 4 expected)");
+      throw input_error(file, kFaces, "face " + str(f) + " has " + str(face.size()) + " corners (3 or 4 expected)");
     for (uint32_t c : face)
       if (c >= V)
         throw input_error(file, kFaces,
@@ -90,22 +89,26 @@ void validate_maskle(const Maskle& m, const std::string& file) {
       ++steps;
     }
     if (k != 0)
-      throw input_error(file, "joint_parents", "joint " + str(j) + " ('" + m.joint_names[j] + "') is in a parent cycle");
+      throw input_error(file, "joint_parents",
+                        "joint " + str(j) + " ('" + m.joint_names[j] + "') is in a parent cycle");
   }
 
   // Weights.
   if (m.weights.size() != V * J)
-    throw input_error(file, "weights",
-                      "has " + str(m.weights.size()) + " values, expected " + str(V) + " vertices x " + str(J) + " joints");
+    throw input_error(
+        file, "weights",
+        "has " + str(m.weights.size()) + " values, expected " + str(V) + " vertices x " + str(J) + " joints");
   for (size_t v = 0; v < V; ++v) {
     double sum = 0.0;
     for (size_t j = 0; j < J; ++j) {
       const float w = m.weights[v * J + j];
       if (!std::isfinite(w))
-        throw input_error(file, "weights", "vertex " + str(v) + " joint '" + m.joint_names[j] + "' weight is not finite");
-      if (w < 0.0f)
         throw input_error(file, "weights",
-                          "vertex " + str(v) + " joint '" + m.joint_names[j] + "' weight is negative (" + std::to_string(w) + ")");
+                          "vertex " + str(v) + " joint '" + m.joint_names[j] + "' weight is not finite");
+      if (w < 0.0f)
+        throw input_error(
+            file, "weights",
+            "vertex " + str(v) + " joint '" + m.joint_names[j] + "' weight is negative (" + std::to_string(w) + ")");
       sum += w;
     }
     if (std::abs(sum - 1.0) > kSumTolerance)
@@ -116,8 +119,9 @@ void validate_maskle(const Maskle& m, const std::string& file) {
   const auto& names = marker_names();
   for (int i = 0; i < marker_count; ++i) {
     if (m.landmarks[i] >= V)
-      throw input_error(file, kLandmarks,
-                        std::string(names[i]) + " is vertex " + str(m.landmarks[i]) + " but the mask has " + str(V) + " vertices");
+      throw input_error(
+          file, kLandmarks,
+          std::string(names[i]) + " is vertex " + str(m.landmarks[i]) + " but the mask has " + str(V) + " vertices");
     for (int k = 0; k < i; ++k)
       if (m.landmarks[k] == m.landmarks[i])
         throw input_error(file, kLandmarks,
@@ -127,13 +131,13 @@ void validate_maskle(const Maskle& m, const std::string& file) {
   // Tongue.
   for (size_t i = 0; i < m.tongue.size(); ++i)
     if (m.tongue[i] >= V)
-      throw input_error(file, kTongue,
-                        "entry " + str(i) + " is vertex " + str(m.tongue[i]) + " but the mask has " + str(V) + " vertices");
+      throw input_error(
+          file, kTongue,
+          "entry " + str(i) + " is vertex " + str(m.tongue[i]) + " but the mask has " + str(V) + " vertices");
 
   // Anchors.
   if (m.anchors.size() != J)
-    throw input_error(file, "anchors",
-                      "has " + str(m.anchors.size()) + " anchors for " + str(J) + " joints");
+    throw input_error(file, "anchors", "has " + str(m.anchors.size()) + " anchors for " + str(J) + " joints");
   for (size_t j = 0; j < J; ++j) {
     const JointAnchor& a = m.anchors[j];
     const std::string field = "anchors." + m.joint_names[j];

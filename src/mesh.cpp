@@ -5,10 +5,10 @@
 #include <cmath>
 #include <cstring>
 
-#include <glm/geometric.hpp>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
+#include <glm/geometric.hpp>
 
 #include "maskle/spatial.h"
 
@@ -123,7 +123,8 @@ template <class RowOf>
 Adjacency adjacency_rows(const std::vector<glm::uvec3>& triangles, uint32_t rows, RowOf row_of) {
   // for_corners(f): f(row, vertex, next, previous) for each triangle corner that has a row.
   auto for_corners = [&](auto&& f) {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, triangles.size(), 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, triangles.size(), 1 << 14),
+                      [&](const tbb::blocked_range<size_t>& r) {
       for (size_t i = r.begin(); i != r.end(); ++i) {
         const glm::uvec3& t = triangles[i];
         for (int k = 0; k < 3; ++k) {
@@ -215,7 +216,8 @@ MeshPart mesh_part_in_ball(TriMesh&& mesh, const Ball& ball, int rings) {
   const size_t nv = mesh.positions.size();
   std::vector<uint8_t> core(nv, 0);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nv, 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
-    for (size_t v = r.begin(); v != r.end(); ++v) core[v] = !(glm::length(mesh.positions[v] - ball.centre) > ball.radius);
+    for (size_t v = r.begin(); v != r.end(); ++v)
+      core[v] = !(glm::length(mesh.positions[v] - ball.centre) > ball.radius);
   });
   for (int it = 0; it < rings; ++it) {  // one edge ring per sweep (marks 2 = added in this sweep)
     for (const glm::uvec3& t : mesh.triangles)
@@ -228,7 +230,8 @@ MeshPart mesh_part_in_ball(TriMesh&& mesh, const Ball& ball, int rings) {
   // same in any order).
   std::vector<uint8_t> used(core);
   tbb::enumerable_thread_specific<std::vector<uint32_t>> rim;
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 14), [&](const tbb::blocked_range<size_t>& r) {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, mesh.triangles.size(), 1 << 14),
+                    [&](const tbb::blocked_range<size_t>& r) {
     std::vector<uint32_t>& mine = rim.local();
     for (size_t i = r.begin(); i != r.end(); ++i) {
       const glm::uvec3& t = mesh.triangles[i];
@@ -254,7 +257,8 @@ MeshPart mesh_part_in_ball(TriMesh&& mesh, const Ball& ball, int rings) {
   size_t nt = 0;
   for (size_t i = 0; i < mesh.triangles.size(); ++i) {
     const glm::uvec3 t = mesh.triangles[i];
-    if (core[t.x] || core[t.y] || core[t.z]) mesh.triangles[nt++] = glm::uvec3(out.index[t.x], out.index[t.y], out.index[t.z]);
+    if (core[t.x] || core[t.y] || core[t.z])
+      mesh.triangles[nt++] = glm::uvec3(out.index[t.x], out.index[t.y], out.index[t.z]);
   }
   mesh.triangles.resize(nt);
   out.mesh = std::move(mesh);

@@ -20,20 +20,25 @@ namespace {
 
 const char* error_name(RTCError code) {
   switch (code) {
-    case RTC_ERROR_NONE: return "no error";
-    case RTC_ERROR_UNKNOWN: return "unknown error";
-    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
-    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
-    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
-    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
-    case RTC_ERROR_CANCELLED: return "cancelled";
+    case RTC_ERROR_NONE:
+      return "no error";
+    case RTC_ERROR_UNKNOWN:
+      return "unknown error";
+    case RTC_ERROR_INVALID_ARGUMENT:
+      return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION:
+      return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY:
+      return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU:
+      return "unsupported CPU";
+    case RTC_ERROR_CANCELLED:
+      return "cancelled";
   }
   return "error";
 }
 
-[[noreturn]] void fail(const std::string& message) {
-  throw Error(ExitCode::fit, "", "raycast", "Embree: " + message);
-}
+[[noreturn]] void fail(const std::string& message) { throw Error(ExitCode::fit, "", "raycast", "Embree: " + message); }
 
 }  // namespace
 
@@ -120,8 +125,7 @@ RayCaster::RayCaster(const std::vector<glm::vec3>& positions, const std::vector<
 
 RayCaster::~RayCaster() = default;
 
-RayHit RayCaster::intersect(const glm::vec3& origin, const glm::vec3& direction, float t_near,
-                            float t_far) const {
+RayHit RayCaster::intersect(const glm::vec3& origin, const glm::vec3& direction, float t_near, float t_far) const {
   RayHit out;
   if (!(glm::dot(direction, direction) > 0.0f)) return out;  // zero or NaN direction
   // Embree requires 0 <= tnear <= tfar.

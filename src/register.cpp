@@ -13,15 +13,15 @@
 // follow the face). Sparse Cholesky (Eigen SimplicialLDLT), three right-hand sides.
 #include "maskle/register.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <algorithm>
 
+#include <tbb/parallel_for.h>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <glm/geometric.hpp>
-#include <tbb/parallel_for.h>
 
 #include "maskle/error.h"
 #include "maskle/spatial.h"

@@ -14,8 +14,8 @@
 namespace maskle {
 
 ShrinkStats shrink_maskle(std::vector<glm::vec3>& x, const std::vector<glm::uvec3>& triangles,
-                          const Adjacency& adjacency, const TriangleTree& face, const glm::vec3& beta,
-                          float size, const ShrinkOptions& options) {
+                          const Adjacency& adjacency, const TriangleTree& face, const glm::vec3& beta, float size,
+                          const ShrinkOptions& options) {
   const size_t n = x.size();
   ShrinkStats stats;
   stats.vertex_count = uint32_t(n);

@@ -15,15 +15,15 @@
 #include <mutex>
 #include <vector>
 
-#include <glm/geometric.hpp>
+#include <CGAL/AABB_primitive.h>
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
-#include <CGAL/AABB_primitive.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Orthogonal_k_neighbor_search.h>
 #include <CGAL/Search_traits_3.h>
 #include <CGAL/Search_traits_adapter.h>
 #include <boost/iterator/counting_iterator.hpp>
+#include <glm/geometric.hpp>
 
 #include "maskle/error.h"
 #include "maskle/mesh.h"
@@ -78,33 +78,59 @@ double dot(const Vec& a, const Vec& b) { return a.x * b.x + a.y * b.y + a.z * b.
 void closest_barycentric(const Point& p, const Point& a, const Point& b, const Point& c, double w[3]) {
   const Vec ab = sub(b, a), ac = sub(c, a), ap = sub(p, a);
   const double d1 = dot(ab, ap), d2 = dot(ac, ap);
-  if (d1 <= 0 && d2 <= 0) { w[0] = 1; w[1] = 0; w[2] = 0; return; }
+  if (d1 <= 0 && d2 <= 0) {
+    w[0] = 1;
+    w[1] = 0;
+    w[2] = 0;
+    return;
+  }
   const Vec bp = sub(p, b);
   const double d3 = dot(ab, bp), d4 = dot(ac, bp);
-  if (d3 >= 0 && d4 <= d3) { w[0] = 0; w[1] = 1; w[2] = 0; return; }
+  if (d3 >= 0 && d4 <= d3) {
+    w[0] = 0;
+    w[1] = 1;
+    w[2] = 0;
+    return;
+  }
   const double vc = d1 * d4 - d3 * d2;
   if (vc <= 0 && d1 >= 0 && d3 <= 0) {
     const double v = d1 / (d1 - d3);
-    w[0] = 1 - v; w[1] = v; w[2] = 0;
+    w[0] = 1 - v;
+    w[1] = v;
+    w[2] = 0;
     return;
   }
   const Vec cp = sub(p, c);
   const double d5 = dot(ab, cp), d6 = dot(ac, cp);
-  if (d6 >= 0 && d5 <= d6) { w[0] = 0; w[1] = 0; w[2] = 1; return; }
+  if (d6 >= 0 && d5 <= d6) {
+    w[0] = 0;
+    w[1] = 0;
+    w[2] = 1;
+    return;
+  }
   const double vb = d5 * d2 - d1 * d6;
   if (vb <= 0 && d2 >= 0 && d6 <= 0) {
     const double t = d2 / (d2 - d6);
-    w[0] = 1 - t; w[1] = 0; w[2] = t;
+    w[0] = 1 - t;
+    w[1] = 0;
+    w[2] = t;
     return;
   }
   const double va = d3 * d6 - d5 * d4;
   if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
     const double t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    w[0] = 0; w[1] = 1 - t; w[2] = t;
+    w[0] = 0;
+    w[1] = 1 - t;
+    w[2] = t;
     return;
   }
   const double denom = va + vb + vc;
-  if (!(denom > 0)) { w[0] = 1; w[1] = 0; w[2] = 0; return; }  // cannot happen for a non-degenerate triangle
+  if (!(denom > 0)) {
+    w[0] = 1;
+    w[1] = 0;
+    w[2] = 0;
+    return;
+  }  // cannot happen for a non-degenerate triangle
   w[1] = vb / denom;
   w[2] = vc / denom;
   w[0] = 1 - w[1] - w[2];
@@ -144,8 +170,10 @@ struct Part {
     tree.insert(boost::counting_iterator<uint32_t>(0), boost::counting_iterator<uint32_t>(uint32_t(triangles.size())),
                 TriangleMap{positions.data(), triangles.data()}, CornerMap{positions.data(), triangles.data()});
     tree.build();
-    if (accelerate) tree.accelerate_distance_queries();  // CGAL's kd-tree of hints for closest points
-    else tree.do_not_accelerate_distance_queries();
+    if (accelerate)
+      tree.accelerate_distance_queries();  // CGAL's kd-tree of hints for closest points
+    else
+      tree.do_not_accelerate_distance_queries();
   }
   Triangle triangle(uint32_t id, const std::vector<glm::vec3>& positions) const {
     return get(TriangleMap{positions.data(), triangles.data()}, id);
@@ -290,8 +318,9 @@ struct Grid {
     for (const glm::vec3& p : points) {
       const double q[3] = {p.x, p.y, p.z};
       int lo[3], hi[3];
-      cell_range(CGAL::Bbox_3(q[0] - distance, q[1] - distance, q[2] - distance, q[0] + distance,
-                              q[1] + distance, q[2] + distance), lo, hi);
+      cell_range(CGAL::Bbox_3(q[0] - distance, q[1] - distance, q[2] - distance, q[0] + distance, q[1] + distance,
+                              q[2] + distance),
+                 lo, hi);
       for (int z = lo[2]; z <= hi[2]; ++z)
         for (int y = lo[1]; y <= hi[1]; ++y)
           for (int x = lo[0]; x <= hi[0]; ++x) {
@@ -344,9 +373,7 @@ struct Query {
   Triangle tri;
   Segment seg;
   Point pt;
-  CGAL::Bbox_3 bbox() const {
-    return kind == triangle ? tri.bbox() : kind == segment ? seg.bbox() : pt.bbox();
-  }
+  CGAL::Bbox_3 bbox() const { return kind == triangle ? tri.bbox() : kind == segment ? seg.bbox() : pt.bbox(); }
   bool hits(const Tree& tree) const {
     return kind == triangle ? tree.do_intersect(tri) : kind == segment ? tree.do_intersect(seg) : tree.do_intersect(pt);
   }
@@ -372,10 +399,10 @@ Ball bounding_ball(const std::vector<glm::vec3>& points, float scale, float marg
 }
 
 struct TriangleTree::Impl {
-  std::vector<glm::vec3> own;        // the caller's positions, copied (whole-mesh trees)
+  std::vector<glm::vec3> own;                // the caller's positions, copied (whole-mesh trees)
   const std::vector<glm::vec3>* pos = &own;  // what the parts' triangles index
-  Set region;                        // the triangles reaching the region (all without one); built now
-  Part outside_list;                 // the others, until their set is needed
+  Set region;                                // the triangles reaching the region (all without one); built now
+  Part outside_list;                         // the others, until their set is needed
   Set outside;
   bool cropped = false;
   bool accelerate = true;
@@ -408,8 +435,10 @@ TriangleTree::TriangleTree(const std::vector<glm::vec3>& positions, const std::v
   const size_t nv = positions.size();
   Impl& im = *impl_;
   const bool use_region = !near.empty() && distance > 0.0f;
-  if (use_region) im.pos = &positions;  // a view: the caller keeps the positions (spatial.h)
-  else im.own = positions;
+  if (use_region)
+    im.pos = &positions;  // a view: the caller keeps the positions (spatial.h)
+  else
+    im.own = positions;
   // A region tree serves few closest-point queries (and exact intersection tests): it is cut in
   // parts built in parallel and skips CGAL's kd-tree of hints. A whole-mesh tree stays one
   // accelerated tree (the Maskle's, queried per face vertex).
@@ -629,8 +658,7 @@ void PointTree::nearest(const glm::vec3& p, uint32_t k, std::vector<uint32_t>& o
       std::call_once(im.once, [&im] { const_cast<PointPart&>(im.outside).build(); });
       im.outside.nearest(q, k, other);
       found.insert(found.end(), other.begin(), other.end());
-      std::stable_sort(found.begin(), found.end(),
-                       [](const auto& a, const auto& b) { return a.first < b.first; });
+      std::stable_sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
       if (found.size() > k) found.resize(k);
     }
   }

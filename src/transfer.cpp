@@ -12,10 +12,10 @@
 #include <cmath>
 #include <limits>
 
+#include <tbb/parallel_for.h>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <glm/geometric.hpp>
-#include <tbb/parallel_for.h>
 
 #include "maskle/raycast.h"
 #include "maskle/spatial.h"
@@ -44,10 +44,9 @@ Ball transfer_sphere(const std::vector<glm::vec3>& mask_positions, const Transfe
   return bounding_ball(mask_positions, options.sphere_scale);
 }
 
-WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
-                            const std::vector<glm::vec3>& mask_positions, const RayCaster& mask_rays,
-                            const TriangleTree& mask_tree, float size, const TransferOptions& options,
-                            TransferStats* stats_out) {
+WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle, const std::vector<glm::vec3>& mask_positions,
+                            const RayCaster& mask_rays, const TriangleTree& mask_tree, float size,
+                            const TransferOptions& options, TransferStats* stats_out) {
   const uint32_t nv = uint32_t(face.positions.size());
   const uint32_t nj = maskle.joint_count();
   WeightRows weights(size_t(nv) * nj);  // each row is first written (and touched) by the ray loop
@@ -154,9 +153,15 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
   for (uint32_t v = 0; v < nv; ++v) {
     switch (state[v]) {
       case State::outside:
-      case State::root: ++stats.unweighted; break;
-      case State::hit: ++stats.ray_hits; break;
-      case State::fallback: ++stats.fallback_hits; break;
+      case State::root:
+        ++stats.unweighted;
+        break;
+      case State::hit:
+        ++stats.ray_hits;
+        break;
+      case State::fallback:
+        ++stats.fallback_hits;
+        break;
       case State::unmatched:
         unknown_id[v] = int(unknown.size());
         unknown.push_back(v);
@@ -203,7 +208,9 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
     std::stable_sort(largest_first.begin(), largest_first.end(),
                      [&](int x, int y) { return parts[x].size() > parts[y].size(); });
     std::vector<uint8_t> solved(m, 0);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, parts.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, parts.size(), 1),
+        [&](const tbb::blocked_range<size_t>& r) {
       for (size_t pi = r.begin(); pi != r.end(); ++pi) {
         const std::vector<int>& part = parts[size_t(largest_first[pi])];
         const int pm = int(part.size());
@@ -267,7 +274,8 @@ WeightRows transfer_weights(const TriMesh& face, const Maskle& maskle,
         const bool ok = solver.info() == Eigen::Success;
         for (int li = 0; li < pm; ++li) finish(li, [&](uint32_t j) { return ok ? x(li, j) : 0.0; });
       }
-    }, tbb::simple_partitioner());  // one part per task: the largest ones start first, on their own
+        },
+        tbb::simple_partitioner());  // one part per task: the largest ones start first, on their own
     for (int i = 0; i < m; ++i) ++(solved[i] ? stats.inpainted : stats.unweighted);
   }
 

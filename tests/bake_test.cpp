@@ -10,8 +10,8 @@
 #include <tuple>
 #include <vector>
 
-#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+#include <glm/geometric.hpp>
 
 #include "maskle/bones.h"
 #include "maskle/compare.h"
@@ -127,7 +127,8 @@ TEST(BakeFromFace, TheBakedMaskleKeepsTheGoldRig) {
   const FaceFrame f = face_frame(lm);
   const glm::vec3 slit = 0.5f * (lm[upper_lip_bottom] + lm[lower_lip_top]);
   EXPECT_FALSE(m.tongue.empty()) << "the mouth interior of the example is the tongue";
-  for (uint32_t v : m.tongue) EXPECT_LT(glm::dot(m.positions[v] - slit, f.z), 0.0f) << "tongue vertex " << v << " behind the slit";
+  for (uint32_t v : m.tongue)
+    EXPECT_LT(glm::dot(m.positions[v] - slit, f.z), 0.0f) << "tongue vertex " << v << " behind the slit";
 }
 
 TEST(BakeFromFace, MoreMarginRingsCutALargerMask) {
@@ -138,7 +139,8 @@ TEST(BakeFromFace, MoreMarginRingsCutALargerMask) {
   const Maskle tight = bake_from_face(g.gold, g.markers, one, "gold.glb");
   EXPECT_EQ(tight.name, "tight");
   EXPECT_NO_THROW(validate_maskle(tight, "tight.glb"));
-  EXPECT_LT(tight.vertex_count(), baked_neutral().vertex_count()) << "one ring: fewer vertices than the default 2 rings";
+  EXPECT_LT(tight.vertex_count(), baked_neutral().vertex_count())
+      << "one ring: fewer vertices than the default 2 rings";
 }
 
 TEST(BakeFromFace, AGoldWithoutARootJointIsAnInputError) {
@@ -160,7 +162,8 @@ TEST(BakeFromFace, FittingTheBakedMaskleOntoItsFaceReproducesTheGold) {
   const SkinnedMesh& gold = neutral_gold().gold;
   const FaceScene face = load_face(example + "/face.glb");
   ASSERT_EQ(face.mesh.positions.size(), gold.mesh.positions.size());
-  const FitResult r = fit_face(face.mesh, face.path, neutral_gold().markers, baked_neutral(), fit_options_for(Method::maskle));
+  const FitResult r =
+      fit_face(face.mesh, face.path, neutral_gold().markers, baked_neutral(), fit_options_for(Method::maskle));
   SkinnedMesh result;
   result.mesh = face.mesh;
   result.joint_names = r.rig.joint_names;

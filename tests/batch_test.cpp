@@ -76,9 +76,11 @@ TEST(BatchManifestJson, ParsesEntriesAndResolvesRelativePaths) {
   EXPECT_EQ(m.entries[2].gold, "") << "a null gold is absent";
 
   const Manifest keep = parse_manifest_json(R"({"characters": [{"name": "a", "face": "f.glb", "markers": "m.json",
-      "output": "o.glb"}]})", "m.json", "");
+      "output": "o.glb"}]})",
+                                            "m.json", "");
   EXPECT_EQ(keep.entries[0].face, "f.glb") << "an empty base directory keeps the paths";
-  EXPECT_TRUE(parse_manifest_json(R"({"characters": []})", "m.json", "").entries.empty()) << "an empty manifest is valid";
+  EXPECT_TRUE(parse_manifest_json(R"({"characters": []})", "m.json", "").entries.empty())
+      << "an empty manifest is valid";
 }
 
 TEST(BatchManifestJson, ErrorsNameTheFileAndTheField) {
@@ -102,7 +104,8 @@ TEST(BatchManifestJson, ErrorsNameTheFileAndTheField) {
       {R"({"characters": [{"name": "a", "face": "f", "markers": "m", "output": "o", "gold": 1}]})",
        "characters[0].gold"},
       {R"({"characters": [{"name": "a", "face": "f1", "markers": "m", "output": "o1"},
-                          {"name": "a", "face": "f2", "markers": "m", "output": "o2"}]})", "characters[1].name"},
+                          {"name": "a", "face": "f2", "markers": "m", "output": "o2"}]})",
+       "characters[1].name"},
       {R"({"characters": [{"name": "a", "face": "f1", "markers": "m", "output": "out/x.glb"},
                           {"name": "b", "face": "f2", "markers": "m", "output": "out/./x.glb"}]})",
        "characters[1].output"},
@@ -175,7 +178,8 @@ TEST(BatchManifest, LoadPicksTheFormatByExtensionAndResolvesAgainstItsDirectory)
   const std::string d = tmp_dir("load");
   fs::create_directories(d + "/sub");
   write_text(d + "/sub/m.csv", "name,face,markers,output\nx,f.glb,m.json,o.glb\n");
-  write_text(d + "/sub/m.json", R"({"characters": [{"name": "y", "face": "f.glb", "markers": "m.json", "output": "o.glb"}]})");
+  write_text(d + "/sub/m.json",
+             R"({"characters": [{"name": "y", "face": "f.glb", "markers": "m.json", "output": "o.glb"}]})");
   const Manifest csv = load_manifest(d + "/sub/m.csv");
   ASSERT_EQ(csv.entries.size(), 1u) << "the CSV manifest has one entry";
   EXPECT_EQ(csv.entries[0].name, "x") << "the CSV entry's name";
@@ -210,7 +214,8 @@ TEST(BatchShard, ShardsAreDisjointAndCoverTheManifest) {
         smallest = std::min(smallest, k.size());
         largest = std::max(largest, k.size());
       }
-      for (size_t x = 0; x < n; ++x) EXPECT_NE(owner[x], 0) << "entry " << x << " of " << n << " in no shard of " << count;
+      for (size_t x = 0; x < n; ++x)
+        EXPECT_NE(owner[x], 0) << "entry " << x << " of " << n << " in no shard of " << count;
       EXPECT_LE(largest - std::min(smallest, largest), 1u) << "balanced: n=" << n << " N=" << count;
     }
   }
@@ -461,7 +466,10 @@ TEST(BatchMerge, RejectsDuplicatesAndOtherManifests) {
   EXPECT_NE(dup.message().find("a.json"), std::string::npos) << "names where it was first: " << dup.message();
 
   const BatchSummary overlap = shard_summary(1, 3, 6, 1.0);  // entries 0 and 3: 0 is also in 1/2
-  EXPECT_EQ(error_of([&] { merge_summaries({s1, overlap}, {"a.json", "b.json"}); }).file(), "b.json")
+  EXPECT_EQ(error_of([&] {
+              merge_summaries({s1, overlap}, {"a.json", "b.json"});
+            }).file(),
+            "b.json")
       << "an overlapping shard is named";
 
   BatchSummary other = s2;
@@ -471,19 +479,31 @@ TEST(BatchMerge, RejectsDuplicatesAndOtherManifests) {
   EXPECT_EQ(m.field(), "manifest") << "another manifest is reported on the manifest field";
   BatchSummary longer = s2;
   longer.manifest_entries = 7;
-  EXPECT_EQ(error_of([&] { merge_summaries({s1, longer}, {"a.json", "b.json"}); }).field(), "manifest")
+  EXPECT_EQ(error_of([&] {
+              merge_summaries({s1, longer}, {"a.json", "b.json"});
+            }).field(),
+            "manifest")
       << "another entry count is another manifest";
   BatchSummary gated = s2;
   gated.max_mean = 1.0;
-  EXPECT_EQ(error_of([&] { merge_summaries({s1, gated}, {"a.json", "b.json"}); }).field(), "max_mean")
+  EXPECT_EQ(error_of([&] {
+              merge_summaries({s1, gated}, {"a.json", "b.json"});
+            }).field(),
+            "max_mean")
       << "another --max-mean is rejected";
   BatchSummary paper = s2;
   paper.method = "paper";
-  EXPECT_EQ(error_of([&] { merge_summaries({s1, paper}, {"a.json", "b.json"}); }).field(), "method")
+  EXPECT_EQ(error_of([&] {
+              merge_summaries({s1, paper}, {"a.json", "b.json"});
+            }).field(),
+            "method")
       << "another --method is rejected";
   BatchSummary outside = s2;
   outside.items.push_back(item(9, "ghost", BatchStatus::ok));
-  EXPECT_EQ(error_of([&] { merge_summaries({s1, outside}, {"a.json", "b.json"}); }).field(), "characters")
+  EXPECT_EQ(error_of([&] {
+              merge_summaries({s1, outside}, {"a.json", "b.json"});
+            }).field(),
+            "characters")
       << "an index outside the manifest is rejected";
 }
 
@@ -500,7 +520,8 @@ TEST(BatchRun, EveryCharacterGetsAStatusAndNoFailureStopsTheOthers) {
       {"no_face", d + "/missing.glb", kExample + "/markers.json", "", d + "/o1.glb", ""},
       {"bad_maskle_1", kExample + "/face.glb", kExample + "/markers.json", d + "/not_a_maskle.glb", d + "/o2.glb", ""},
       {"bad_maskle_2", kExample + "/face.glb", kExample + "/markers.json", d + "/not_a_maskle.glb", d + "/o3.glb", ""},
-      {"up_to_date", kExample + "/face.glb", kExample + "/markers.json", d + "/not_a_maskle.glb", d + "/existing.glb", ""},
+      {"up_to_date", kExample + "/face.glb", kExample + "/markers.json", d + "/not_a_maskle.glb", d + "/existing.glb",
+       ""},
       {"no_markers", kExample + "/face.glb", d + "/missing.json", "", d + "/o5.glb", ""},
   };
   BatchOptions o;

@@ -7,10 +7,10 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/mat4x4.hpp>
-#include <gtest/gtest.h>
 
 #include "helpers.h"
 #include "maskle/fit.h"
@@ -53,7 +53,8 @@ AnchoredMask anchored_mask() {
   lm[eye_right_inner] = id(4, 7);
   lm[eye_right_outer] = id(1, 7);
   AnchoredMask a;
-  a.maskle = test::maskle_from_mesh(g, {"upper_lip", "jaw", "brow_L"}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
+  a.maskle = test::maskle_from_mesh(
+      g, {"upper_lip", "jaw", "brow_L"}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
   a.joints = {{0.0f, 0.0075f, 0.02f}, {0.0f, 0.012f, 0.16f}, {0.004f, -0.028f, 0.145f}, {0.03f, 0.035f, 0.18f}};
   const float size = mask_size(a.maskle, a.maskle.positions);
   a.maskle.anchors.clear();
@@ -114,8 +115,8 @@ TEST(RecreateJoints, EachJointFollowsItsOwnPartOfTheMask) {
     const glm::uvec3 t = m.triangles[m.anchors[k].triangle];
     const bool lower = m.positions[t.x].y < -0.015f && m.positions[t.y].y < -0.015f && m.positions[t.z].y < -0.015f;
     const bool upper = m.positions[t.x].y > -0.015f && m.positions[t.y].y > -0.015f && m.positions[t.z].y > -0.015f;
-    ASSERT_TRUE(k == jaw ? lower : upper) << m.joint_names[k] << ": anchor triangle " << m.anchors[k].triangle
-                                          << " is not on the side this test assumes";
+    ASSERT_TRUE(k == jaw ? lower : upper)
+        << m.joint_names[k] << ": anchor triangle " << m.anchors[k].triangle << " is not on the side this test assumes";
   }
   const std::vector<glm::vec3> j = recreate_joints(m, opened, size);
   ASSERT_EQ(j.size(), m.joint_count());
@@ -136,8 +137,8 @@ TEST(RecreateJoints, TheOffsetFromTheMaskScalesWithTheGivenFaceSize) {
   for (uint32_t k = 0; k < m.joint_count(); ++k) {
     const JointAnchor& an = m.anchors[k];
     const glm::uvec3 t = m.triangles[an.triangle];
-    const glm::vec3 base = an.barycentric.x * m.positions[t.x] + an.barycentric.y * m.positions[t.y] +
-                           an.barycentric.z * m.positions[t.z];
+    const glm::vec3 base =
+        an.barycentric.x * m.positions[t.x] + an.barycentric.y * m.positions[t.y] + an.barycentric.z * m.positions[t.z];
     const glm::vec3 want = base + 2.0f * (a.joints[k] - base);
     EXPECT_LT(glm::length(j[k] - want), 1e-6f)
         << m.joint_names[k] << ": re-created at " << str(j[k]) << ", expected " << str(want);
@@ -166,7 +167,8 @@ void expect_joints_near_gold(const std::string& example, float bound, const std:
     EXPECT_LT(d, bound) << example << ": joint " << r.rig.joint_names[k] << " is " << d << " face sizes ("
                         << 1000.0f * d * size << " mm) from the gold joint; measured " << measured;
   }
-  EXPECT_EQ(matched, int(m.joint_count())) << example << ": every joint of the default Maskle has a gold joint of its name";
+  EXPECT_EQ(matched, int(m.joint_count()))
+      << example << ": every joint of the default Maskle has a gold joint of its name";
 }
 
 TEST(RecreateJoints, TheDefaultMaskleOnTheNeutralExampleReproducesTheGoldJoints) {

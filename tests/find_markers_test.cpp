@@ -52,7 +52,8 @@ TriMesh mask_head(const Maskle& m) {
   MarkerPoints lm;
   for (int k = 0; k < marker_count; ++k) lm[k] = m.positions[m.landmarks[k]];
   const FaceFrame f = face_frame(lm);
-  const float eye_y = 0.25f * (lm[eye_left_inner].y + lm[eye_left_outer].y + lm[eye_right_inner].y + lm[eye_right_outer].y);
+  const float eye_y =
+      0.25f * (lm[eye_left_inner].y + lm[eye_left_outer].y + lm[eye_right_inner].y + lm[eye_right_outer].y);
   const float r = 0.6f * f.size;
   append(head, test::icosphere(3, r, glm::vec3(f.origin.x, eye_y + 1.7f * f.size - r, f.origin.z - 1.2f * f.size)));
   head.normals = vertex_normals(head.positions, head.triangles);
@@ -134,7 +135,9 @@ TEST(FindMarkers, MaskHeadRotatedScaledMoved) {
     glm::vec3 deg;
     float scale;
     glm::vec3 shift;
-  } cases[] = {{{15, -12, 10}, 100.0f, {20, -300, 7}}, {{-18, 8, -14}, 1.0f, {0.5f, 1.2f, -0.3f}}, {{0, 20, 0}, 0.01f, {0, 0, 0}}};
+  } cases[] = {{{15, -12, 10}, 100.0f, {20, -300, 7}},
+               {{-18, 8, -14}, 1.0f, {0.5f, 1.2f, -0.3f}},
+               {{0, 20, 0}, 0.01f, {0, 0, 0}}};
   for (const auto& c : cases) {
     const glm::mat3 r = rotation(c.deg.x, c.deg.y, c.deg.z);
     const TriMesh head = moved(mask_head(m), r, c.scale, c.shift);

@@ -62,7 +62,8 @@ void expect_lips_right(const Example& e, const FitResult& r, float radius) {
   const int cl = joint_index(r, "mouth_corner_L"), cr = joint_index(r, "mouth_corner_R");
   EXPECT_GT(r.dense_weights[size_t(e.markers[mouth_corner_left]) * nj + cl], 0.2f) << "left corner";
   EXPECT_GT(r.dense_weights[size_t(e.markers[mouth_corner_right]) * nj + cr], 0.2f) << "right corner";
-  EXPECT_LT(r.dense_weights[size_t(e.markers[mouth_corner_left]) * nj + cr], 0.05f) << "left corner has no right weight";
+  EXPECT_LT(r.dense_weights[size_t(e.markers[mouth_corner_left]) * nj + cr], 0.05f)
+      << "left corner has no right weight";
 }
 
 }  // namespace

@@ -16,7 +16,9 @@ namespace {
 // ================================================================================================
 
 // The folder of a bench case, "" when there is no bench data.
-std::string bench_case(const std::string& c) { return bench_dir().empty() ? std::string() : bench_dir() + "/cases/" + c; }
+std::string bench_case(const std::string& c) {
+  return bench_dir().empty() ? std::string() : bench_dir() + "/cases/" + c;
+}
 
 TEST(GltfIo, BenchMakeHumanNeutral) {
   const std::string dir = bench_case("mh_neutral");

@@ -44,7 +44,7 @@ inline std::string tmp_path(const std::string& name) {
 }
 
 inline bool exists(const std::string& path) {
-  struct stat st{};
+  struct stat st {};
   return stat(path.c_str(), &st) == 0;
 }
 
@@ -84,7 +84,8 @@ struct Gltf {
     doc["bufferViews"].push_back(v);
     return int(doc["bufferViews"].size() - 1);
   }
-  int accessor(const std::string& data, int component_type, const char* type, size_t count, json extra = json::object()) {
+  int accessor(const std::string& data, int component_type, const char* type, size_t count,
+               json extra = json::object()) {
     json a = {{"bufferView", view(data)}, {"componentType", component_type}, {"type", type}, {"count", count}};
     a.update(extra);
     doc["accessors"].push_back(a);
@@ -92,7 +93,8 @@ struct Gltf {
   }
   int positions(const std::vector<float>& xyz) {
     std::vector<float> lo(3, 1e30f), hi(3, -1e30f);
-    for (size_t i = 0; i < xyz.size(); ++i) lo[i % 3] = std::min(lo[i % 3], xyz[i]), hi[i % 3] = std::max(hi[i % 3], xyz[i]);
+    for (size_t i = 0; i < xyz.size(); ++i)
+      lo[i % 3] = std::min(lo[i % 3], xyz[i]), hi[i % 3] = std::max(hi[i % 3], xyz[i]);
     return accessor(bytes_of(xyz), kFloat, "VEC3", xyz.size() / 3, {{"min", lo}, {"max", hi}});
   }
   // A mesh with the given primitives on a new root node; returns the node index.
@@ -152,7 +154,8 @@ inline void expect_quad(const FaceScene& f, const std::string& what) {
   ASSERT_EQ(f.mesh.positions.size(), 4u) << what << ": vertex count";
   ASSERT_EQ(f.mesh.triangles.size(), 2u) << what << ": triangle count";
   for (size_t i = 0; i < 4; ++i)
-    EXPECT_EQ(f.mesh.positions[i], glm::vec3(kQuad[3 * i], kQuad[3 * i + 1], kQuad[3 * i + 2])) << what << ": vertex " << i;
+    EXPECT_EQ(f.mesh.positions[i], glm::vec3(kQuad[3 * i], kQuad[3 * i + 1], kQuad[3 * i + 2]))
+        << what << ": vertex " << i;
   EXPECT_EQ(f.mesh.triangles[0], glm::uvec3(0, 1, 2)) << what << ": triangle 0";
   EXPECT_EQ(f.mesh.triangles[1], glm::uvec3(0, 2, 3)) << what << ": triangle 1";
 }
@@ -185,7 +188,8 @@ inline Validation validate(const std::string& path) {
   } else if (const std::string module = std::string(MASKLE_TEST_DATA) + "/tests/e2e/node_modules/gltf-validator";
              exists(module)) {
     script = tmp_path("validate-" + std::to_string(getpid()) + ".js");  // ctest runs tests in parallel
-    std::ofstream(script) << "const v = require('" << module << "');\n" << R"(const fs = require('fs'), path = require('path');
+    std::ofstream(script) << "const v = require('" << module << "');\n"
+                          << R"(const fs = require('fs'), path = require('path');
 const f = process.argv[2];
 v.validateBytes(new Uint8Array(fs.readFileSync(f)), {uri: f, maxIssues: 100,
     externalResourceFunction: (u) => Promise.resolve(new Uint8Array(fs.readFileSync(path.join(path.dirname(f), decodeURIComponent(u)))))})
@@ -205,16 +209,18 @@ v.validateBytes(new Uint8Array(fs.readFileSync(f)), {uri: f, maxIssues: 100,
   return v;
 }
 
-#define EXPECT_VALID(path)                                                                             \
-  do {                                                                                                 \
-    Validation val_ = validate(path);                                                                  \
-    if (val_.available) {                                                                              \
-      EXPECT_EQ(val_.errors, 0) << path << ": validator errors:\n" << val_.output;                   \
-      EXPECT_EQ(val_.warnings, 0) << path << ": validator warnings:\n" << val_.output;               \
-    } else {                                                                                           \
-      std::printf("[ NOTE     ] validator not available (run tools/install-deps.sh or set "   \
-                  "MASKLE_VALIDATOR); %s not validated\n", std::string(path).c_str());                 \
-    }                                                                                                  \
+#define EXPECT_VALID(path)                                                             \
+  do {                                                                                 \
+    Validation val_ = validate(path);                                                  \
+    if (val_.available) {                                                              \
+      EXPECT_EQ(val_.errors, 0) << path << ": validator errors:\n" << val_.output;     \
+      EXPECT_EQ(val_.warnings, 0) << path << ": validator warnings:\n" << val_.output; \
+    } else {                                                                           \
+      std::printf(                                                                     \
+          "[ NOTE     ] validator not available (run tools/install-deps.sh or set "    \
+          "MASKLE_VALIDATOR); %s not validated\n",                                     \
+          std::string(path).c_str());                                                  \
+    }                                                                                  \
   } while (0)
 
 // Reads the JSON and BIN chunks of a GLB written by maskle.
@@ -269,11 +275,13 @@ inline Gltf two_meshes() {
   return g;
 }
 
-inline void expect_input_error(const std::string& path, const std::vector<std::string>& parts, const std::string& what) {
+inline void expect_input_error(const std::string& path, const std::vector<std::string>& parts,
+                               const std::string& what) {
   Error e = error_of([&] { load_face(path); }, what);
   EXPECT_EQ(e.code(), ExitCode::input) << what << ": " << e.what();
   EXPECT_EQ(e.file(), path) << what << ": names the file";
-  for (const std::string& s : parts) EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << what << ": '" << s << "' in: " << e.what();
+  for (const std::string& s : parts)
+    EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << what << ": '" << s << "' in: " << e.what();
   EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << what << ": one line: " << e.what();
 }
 

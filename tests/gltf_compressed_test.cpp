@@ -13,8 +13,8 @@
 
 #include <draco/compression/encode.h>
 #include <draco/mesh/mesh.h>
-#include <glm/gtc/type_ptr.hpp>
 #include <meshoptimizer.h>
+#include <glm/gtc/type_ptr.hpp>
 
 #include "gltf_builder.h"
 
@@ -34,7 +34,8 @@ TEST(GltfIo, DracoExtensionOverPlainDataIsRefused) {
   g.doc["extensionsUsed"] = {"KHR_draco_mesh_compression"};
   const std::string p = tmp_path("draco.glb");
   g.write_glb(p);
-  expect_input_error(p, {"meshes[0].primitives[0].extensions.KHR_draco_mesh_compression", "corrupt Draco data"}, "Draco");
+  expect_input_error(p, {"meshes[0].primitives[0].extensions.KHR_draco_mesh_compression", "corrupt Draco data"},
+                     "Draco");
 }
 
 // A wavy 6 x 5 grid (30 vertices, 40 triangles) with unit normals; spacing 0.1.
@@ -50,7 +51,8 @@ CodecMesh codec_mesh() {
     for (int x = 0; x < W; ++x) {
       const float z = 0.02f * std::sin(float(x)) * std::cos(float(y));
       m.positions.insert(m.positions.end(), {0.1f * float(x), 0.1f * float(y), z});
-      glm::vec3 n = glm::normalize(glm::vec3(-0.2f * std::cos(float(x)) * std::cos(float(y)), 0.2f * std::sin(float(x)) * std::sin(float(y)), 1.0f));
+      glm::vec3 n = glm::normalize(glm::vec3(-0.2f * std::cos(float(x)) * std::cos(float(y)),
+                                             0.2f * std::sin(float(x)) * std::sin(float(y)), 1.0f));
       m.normals.insert(m.normals.end(), {n.x, n.y, n.z});
     }
   for (int y = 0; y + 1 < H; ++y)
@@ -72,7 +74,8 @@ std::string glb_of(json doc, std::string bin) {
 
 // The loaded face against the source mesh: every vertex matched by position (the codecs may
 // reorder), positions within `pos_tol`, normals within `normal_tol`, the same triangles.
-void expect_same_mesh(const FaceScene& f, const CodecMesh& src, float pos_tol, float normal_tol, const std::string& what) {
+void expect_same_mesh(const FaceScene& f, const CodecMesh& src, float pos_tol, float normal_tol,
+                      const std::string& what) {
   ASSERT_EQ(f.mesh.positions.size(), src.vertices()) << what << ": vertex count";
   ASSERT_EQ(f.mesh.triangles.size(), src.indices.size() / 3) << what << ": triangle count";
   EXPECT_TRUE(f.normals_from_file) << what << ": normals read";
@@ -84,7 +87,8 @@ void expect_same_mesh(const FaceScene& f, const CodecMesh& src, float pos_tol, f
       if (d < best) best = d, source_of[v] = uint32_t(s);
     }
     EXPECT_LE(best, pos_tol) << what << ": vertex " << v << " is not where a source vertex is";
-    EXPECT_LE(glm::length(f.mesh.normals[v] - glm::make_vec3(&src.normals[3 * source_of[v]])), normal_tol) << what << ": normal of vertex " << v;
+    EXPECT_LE(glm::length(f.mesh.normals[v] - glm::make_vec3(&src.normals[3 * source_of[v]])), normal_tol)
+        << what << ": normal of vertex " << v;
   }
   std::vector<std::array<uint32_t, 3>> a, b;
   auto canonical = [](uint32_t x, uint32_t y, uint32_t z) {  // rotation with the smallest first, winding kept
@@ -93,7 +97,8 @@ void expect_same_mesh(const FaceScene& f, const CodecMesh& src, float pos_tol, f
     return t;
   };
   for (const glm::uvec3& t : f.mesh.triangles) a.push_back(canonical(source_of[t.x], source_of[t.y], source_of[t.z]));
-  for (size_t i = 0; i < src.indices.size(); i += 3) b.push_back(canonical(src.indices[i], src.indices[i + 1], src.indices[i + 2]));
+  for (size_t i = 0; i < src.indices.size(); i += 3)
+    b.push_back(canonical(src.indices[i], src.indices[i + 1], src.indices[i + 2]));
   std::sort(a.begin(), a.end());
   std::sort(b.begin(), b.end());
   EXPECT_EQ(a, b) << what << ": the same triangles, same winding";
@@ -108,13 +113,15 @@ std::string draco_encode(const CodecMesh& m, bool sequential, int& pos_id, int& 
     draco::GeometryAttribute ga;
     ga.Init(type, nullptr, 3, draco::DT_FLOAT32, false, 12, 0);
     const int id = mesh.AddAttribute(ga, true, n);
-    for (uint32_t i = 0; i < n; ++i) mesh.attribute(id)->SetAttributeValue(draco::AttributeValueIndex(i), &values[3 * i]);
+    for (uint32_t i = 0; i < n; ++i)
+      mesh.attribute(id)->SetAttributeValue(draco::AttributeValueIndex(i), &values[3 * i]);
     return int(mesh.attribute(id)->unique_id());
   };
   pos_id = add(draco::GeometryAttribute::POSITION, m.positions);
   normal_id = add(draco::GeometryAttribute::NORMAL, m.normals);
   for (size_t i = 0; i < m.indices.size(); i += 3)
-    mesh.AddFace({draco::PointIndex(m.indices[i]), draco::PointIndex(m.indices[i + 1]), draco::PointIndex(m.indices[i + 2])});
+    mesh.AddFace(
+        {draco::PointIndex(m.indices[i]), draco::PointIndex(m.indices[i + 1]), draco::PointIndex(m.indices[i + 2])});
   draco::Encoder enc;
   enc.SetAttributeQuantization(draco::GeometryAttribute::POSITION, 14);
   enc.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, 10);
@@ -134,25 +141,38 @@ struct DracoFace {
 DracoFace draco_face(const CodecMesh& m, const std::string& draco, int pos_id, int normal_id) {
   DracoFace f;
   std::vector<float> lo(3, 1e30f), hi(3, -1e30f);
-  for (size_t i = 0; i < m.positions.size(); ++i) lo[i % 3] = std::min(lo[i % 3], m.positions[i]), hi[i % 3] = std::max(hi[i % 3], m.positions[i]);
+  for (size_t i = 0; i < m.positions.size(); ++i)
+    lo[i % 3] = std::min(lo[i % 3], m.positions[i]), hi[i % 3] = std::max(hi[i % 3], m.positions[i]);
   f.bin = draco;
   while (f.bin.size() % 4) f.bin.push_back('\0');
   const size_t uv_at = f.bin.size();
   std::vector<float> uv(m.vertices() * 2, 0.5f);
   f.bin += bytes_of(uv);
   const int V = int(m.vertices());
-  f.doc = {{"asset", {{"version", "2.0"}}}, {"scene", 0}, {"scenes", {{{"nodes", {0}}}}}, {"nodes", {{{"name", "face"}, {"mesh", 0}}}},
-           {"extensionsUsed", {"KHR_draco_mesh_compression"}}, {"extensionsRequired", {"KHR_draco_mesh_compression"}},
-           {"accessors", {{{"componentType", kFloat}, {"type", "VEC3"}, {"count", V}, {"min", lo}, {"max", hi}},
-                          {{"componentType", kFloat}, {"type", "VEC3"}, {"count", V}},
-                          {{"componentType", kUShort}, {"type", "SCALAR"}, {"count", m.indices.size()}},
-                          {{"bufferView", 1}, {"componentType", kFloat}, {"type", "VEC2"}, {"count", V}}}},
-           {"bufferViews", {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", draco.size()}},
-                            {{"buffer", 0}, {"byteOffset", uv_at}, {"byteLength", uv.size() * 4}, {"byteStride", 8}, {"target", 34962}}}},
-           {"buffers", {{{"byteLength", f.bin.size()}}}},
-           {"meshes", {{{"name", "face"}, {"primitives", {{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 3}}}, {"indices", 2},
-                                                            {"extensions", {{"KHR_draco_mesh_compression",
-                                                                             {{"bufferView", 0}, {"attributes", {{"POSITION", pos_id}, {"NORMAL", normal_id}}}}}}}}}}}}}};
+  f.doc = {
+      {"asset", {{"version", "2.0"}}},
+      {"scene", 0},
+      {"scenes", {{{"nodes", {0}}}}},
+      {"nodes", {{{"name", "face"}, {"mesh", 0}}}},
+      {"extensionsUsed", {"KHR_draco_mesh_compression"}},
+      {"extensionsRequired", {"KHR_draco_mesh_compression"}},
+      {"accessors",
+       {{{"componentType", kFloat}, {"type", "VEC3"}, {"count", V}, {"min", lo}, {"max", hi}},
+        {{"componentType", kFloat}, {"type", "VEC3"}, {"count", V}},
+        {{"componentType", kUShort}, {"type", "SCALAR"}, {"count", m.indices.size()}},
+        {{"bufferView", 1}, {"componentType", kFloat}, {"type", "VEC2"}, {"count", V}}}},
+      {"bufferViews",
+       {{{"buffer", 0}, {"byteOffset", 0}, {"byteLength", draco.size()}},
+        {{"buffer", 0}, {"byteOffset", uv_at}, {"byteLength", uv.size() * 4}, {"byteStride", 8}, {"target", 34962}}}},
+      {"buffers", {{{"byteLength", f.bin.size()}}}},
+      {"meshes",
+       {{{"name", "face"},
+         {"primitives",
+          {{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}, {"TEXCOORD_0", 3}}},
+            {"indices", 2},
+            {"extensions",
+             {{"KHR_draco_mesh_compression",
+               {{"bufferView", 0}, {"attributes", {{"POSITION", pos_id}, {"NORMAL", normal_id}}}}}}}}}}}}}};
   return f;
 }
 
@@ -177,11 +197,13 @@ TEST(GltfIo, DracoMeshIsDecoded) {
     EXPECT_FALSE(g.doc.contains("extensionsUsed")) << what << ": extension dropped: " << g.doc.dump();
     EXPECT_FALSE(g.doc.contains("extensionsRequired")) << what << ": extension dropped";
     EXPECT_EQ(g.doc.dump().find("draco"), std::string::npos) << what << ": no Draco left: " << g.doc.dump();
-    EXPECT_EQ(g.doc["bufferViews"].size(), 4u) << what << ": the compressed bufferView dropped (TEXCOORD_0, POSITION, NORMAL, indices)";
+    EXPECT_EQ(g.doc["bufferViews"].size(), 4u)
+        << what << ": the compressed bufferView dropped (TEXCOORD_0, POSITION, NORMAL, indices)";
     const json& uv = g.doc["accessors"][3];
     ASSERT_TRUE(uv.contains("bufferView")) << what << ": the uncompressed TEXCOORD_0 keeps its data";
     EXPECT_EQ(g.bin.substr(g.doc["bufferViews"][int(uv["bufferView"])].value("byteOffset", 0), src.vertices() * 8),
-              bytes_of(std::vector<float>(src.vertices() * 2, 0.5f))) << what << ": TEXCOORD_0 bytes unchanged";
+              bytes_of(std::vector<float>(src.vertices() * 2, 0.5f)))
+        << what << ": TEXCOORD_0 bytes unchanged";
     EXPECT_VALID(out);
   }
 }
@@ -195,7 +217,8 @@ TEST(GltfIo, CorruptDracoDataIsRefused) {
     Error e = error_of([&] { load_face_from_memory(glb_of(d.doc, d.bin), "bad.glb"); }, what);
     EXPECT_EQ(e.code(), ExitCode::input) << what << ": " << e.what();
     EXPECT_EQ(e.file(), "bad.glb") << what;
-    for (const std::string& s : parts) EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << what << ": '" << s << "' in: " << e.what();
+    for (const std::string& s : parts)
+      EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << what << ": '" << s << "' in: " << e.what();
     EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << what << ": one line: " << e.what();
   };
   {
@@ -248,11 +271,14 @@ MeshoptFace meshopt_face(const CodecMesh& m) {
   enc.resize(meshopt_encodeVertexBuffer(enc.data(), enc.size(), m.positions.data(), V, 12));
   const auto pos = stream(enc);
   std::vector<int8_t> oct(V * 4);
-  meshopt_encodeFilterOct(oct.data(), V, 4, 8, [&] {
+  meshopt_encodeFilterOct(oct.data(), V, 4, 8,
+                          [&] {
     std::vector<float> n4;  // the filter reads 4 floats per vector
-    for (size_t v = 0; v < V; ++v) n4.insert(n4.end(), {m.normals[3 * v], m.normals[3 * v + 1], m.normals[3 * v + 2], 0.0f});
+    for (size_t v = 0; v < V; ++v)
+      n4.insert(n4.end(), {m.normals[3 * v], m.normals[3 * v + 1], m.normals[3 * v + 2], 0.0f});
     return n4;
-  }().data());
+                          }()
+                              .data());
   enc.assign(meshopt_encodeVertexBufferBound(V, 4), 0);
   enc.resize(meshopt_encodeVertexBuffer(enc.data(), enc.size(), oct.data(), V, 4));
   const auto nor = stream(enc);
@@ -260,28 +286,49 @@ MeshoptFace meshopt_face(const CodecMesh& m) {
   enc.resize(meshopt_encodeIndexBuffer(enc.data(), enc.size(), m.indices.data(), m.indices.size()));
   const auto idx = stream(enc);
   std::vector<float> lo(3, 1e30f), hi(3, -1e30f);
-  for (size_t i = 0; i < m.positions.size(); ++i) lo[i % 3] = std::min(lo[i % 3], m.positions[i]), hi[i % 3] = std::max(hi[i % 3], m.positions[i]);
+  for (size_t i = 0; i < m.positions.size(); ++i)
+    lo[i % 3] = std::min(lo[i % 3], m.positions[i]), hi[i % 3] = std::max(hi[i % 3], m.positions[i]);
   auto ext = [](std::pair<size_t, size_t> s, size_t stride, size_t count, const char* mode, const char* filter) {
-    json e = {{"buffer", 0}, {"byteOffset", s.first}, {"byteLength", s.second}, {"byteStride", stride}, {"count", count}, {"mode", mode}};
+    json e = {{"buffer", 0},          {"byteOffset", s.first}, {"byteLength", s.second},
+              {"byteStride", stride}, {"count", count},        {"mode", mode}};
     if (filter) e["filter"] = filter;
     return json{{"EXT_meshopt_compression", e}};
   };
   const size_t I = m.indices.size();
-  f.doc = {{"asset", {{"version", "2.0"}}}, {"scene", 0}, {"scenes", {{{"nodes", {0}}}}}, {"nodes", {{{"name", "face"}, {"mesh", 0}}}},
-           {"extensionsUsed", {"EXT_meshopt_compression", "KHR_mesh_quantization"}},
-           {"extensionsRequired", {"EXT_meshopt_compression", "KHR_mesh_quantization"}},
-           {"accessors", {{{"bufferView", 0}, {"componentType", kFloat}, {"type", "VEC3"}, {"count", V}, {"min", lo}, {"max", hi}},
-                          {{"bufferView", 1}, {"componentType", kByte}, {"normalized", true}, {"type", "VEC3"}, {"count", V}},
-                          {{"bufferView", 2}, {"componentType", kUInt}, {"type", "SCALAR"}, {"count", I}}}},
-           {"bufferViews", {{{"buffer", 1}, {"byteOffset", 0}, {"byteLength", V * 12}, {"byteStride", 12}, {"target", 34962},
-                             {"extensions", ext(pos, 12, V, "ATTRIBUTES", nullptr)}},
-                            {{"buffer", 1}, {"byteOffset", V * 12}, {"byteLength", V * 4}, {"byteStride", 4}, {"target", 34962},
-                             {"extensions", ext(nor, 4, V, "ATTRIBUTES", "OCTAHEDRAL")}},
-                            {{"buffer", 1}, {"byteOffset", V * 16}, {"byteLength", I * 4}, {"target", 34963},
-                             {"extensions", ext(idx, 4, I, "TRIANGLES", nullptr)}}}},
-           {"buffers", {{{"byteLength", f.bin.size()}},
-                        {{"byteLength", V * 16 + I * 4}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}}}},
-           {"meshes", {{{"name", "face"}, {"primitives", {{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}}}, {"indices", 2}}}}}}}};
+  f.doc = {
+      {"asset", {{"version", "2.0"}}},
+      {"scene", 0},
+      {"scenes", {{{"nodes", {0}}}}},
+      {"nodes", {{{"name", "face"}, {"mesh", 0}}}},
+      {"extensionsUsed", {"EXT_meshopt_compression", "KHR_mesh_quantization"}},
+      {"extensionsRequired", {"EXT_meshopt_compression", "KHR_mesh_quantization"}},
+      {"accessors",
+       {{{"bufferView", 0}, {"componentType", kFloat}, {"type", "VEC3"}, {"count", V}, {"min", lo}, {"max", hi}},
+        {{"bufferView", 1}, {"componentType", kByte}, {"normalized", true}, {"type", "VEC3"}, {"count", V}},
+        {{"bufferView", 2}, {"componentType", kUInt}, {"type", "SCALAR"}, {"count", I}}}},
+      {"bufferViews",
+       {{{"buffer", 1},
+         {"byteOffset", 0},
+         {"byteLength", V * 12},
+         {"byteStride", 12},
+         {"target", 34962},
+         {"extensions", ext(pos, 12, V, "ATTRIBUTES", nullptr)}},
+        {{"buffer", 1},
+         {"byteOffset", V * 12},
+         {"byteLength", V * 4},
+         {"byteStride", 4},
+         {"target", 34962},
+         {"extensions", ext(nor, 4, V, "ATTRIBUTES", "OCTAHEDRAL")}},
+        {{"buffer", 1},
+         {"byteOffset", V * 16},
+         {"byteLength", I * 4},
+         {"target", 34963},
+         {"extensions", ext(idx, 4, I, "TRIANGLES", nullptr)}}}},
+      {"buffers",
+       {{{"byteLength", f.bin.size()}},
+        {{"byteLength", V * 16 + I * 4}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}}}},
+      {"meshes",
+       {{{"name", "face"}, {"primitives", {{{"attributes", {{"POSITION", 0}, {"NORMAL", 1}}}, {"indices", 2}}}}}}}};
   return f;
 }
 
@@ -295,7 +342,8 @@ TEST(GltfIo, MeshoptIsDecoded) {
   ASSERT_EQ(f.warnings.size(), 1u) << "a warning about the vertex order";
   EXPECT_NE(f.warnings[0].find("decoded EXT_meshopt_compression"), std::string::npos) << f.warnings[0];
   for (size_t v = 0; v < src.vertices(); ++v)
-    EXPECT_EQ(f.mesh.positions[v], glm::make_vec3(&src.positions[3 * v])) << "meshopt keeps the vertex order: vertex " << v;
+    EXPECT_EQ(f.mesh.positions[v], glm::make_vec3(&src.positions[3 * v]))
+        << "meshopt keeps the vertex order: vertex " << v;
   const std::string out = tmp_path("meshopt_out.glb");
   write_unchanged(f, out);
   const Glb g = read_glb(out);
@@ -316,7 +364,8 @@ TEST(GltfIo, CorruptMeshoptDataIsRefused) {
   auto refused = [&](const MeshoptFace& m, const std::vector<std::string>& parts, const std::string& what) {
     Error e = error_of([&] { load_face_from_memory(glb_of(m.doc, m.bin), "bad.glb"); }, what);
     EXPECT_EQ(e.code(), ExitCode::input) << what << ": " << e.what();
-    for (const std::string& s : parts) EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << what << ": '" << s << "' in: " << e.what();
+    for (const std::string& s : parts)
+      EXPECT_NE(std::string(e.what()).find(s), std::string::npos) << what << ": '" << s << "' in: " << e.what();
     EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << what << ": one line: " << e.what();
   };
   const MeshoptFace good = meshopt_face(src);
@@ -336,17 +385,20 @@ TEST(GltfIo, CorruptMeshoptDataIsRefused) {
   {
     MeshoptFace m = good;
     m.doc["bufferViews"][0]["extensions"]["EXT_meshopt_compression"]["count"] = 31;
-    refused(m, {"bufferViews[0].extensions.EXT_meshopt_compression", "differs from the bufferView's byteLength 360"}, "count");
+    refused(m, {"bufferViews[0].extensions.EXT_meshopt_compression", "differs from the bufferView's byteLength 360"},
+            "count");
   }
   {
     MeshoptFace m = good;
     m.doc["bufferViews"][1]["extensions"]["EXT_meshopt_compression"]["filter"] = "COLOR";
-    refused(m, {"bufferViews[1].extensions.EXT_meshopt_compression.filter", "'COLOR' is not supported"}, "unknown filter");
+    refused(m, {"bufferViews[1].extensions.EXT_meshopt_compression.filter", "'COLOR' is not supported"},
+            "unknown filter");
   }
   {
     MeshoptFace m = good;
     m.doc["bufferViews"][0]["extensions"]["EXT_meshopt_compression"]["buffer"] = 1;
-    refused(m, {"bufferViews[0].extensions.EXT_meshopt_compression.buffer", "has no data"}, "compressed data in the fallback");
+    refused(m, {"bufferViews[0].extensions.EXT_meshopt_compression.buffer", "has no data"},
+            "compressed data in the fallback");
   }
   {
     MeshoptFace m = good;

@@ -7,8 +7,8 @@
 #include <vector>
 
 #include "gltf_builder.h"
-#include "maskle/maskle_asset.h"
 #include "maskle/markers.h"
+#include "maskle/maskle_asset.h"
 
 namespace maskle::gltf_test {
 namespace {
@@ -24,7 +24,8 @@ Maskle test_maskle() {
   m.name = "test_mask";
   const int nx = 4, ny = 3;
   for (int j = 0; j <= ny; ++j)
-    for (int i = 0; i <= nx; ++i) m.positions.push_back({0.02f * i - 0.04f, 0.03f * j - 0.045f, 0.01f * float(i % 2 + j % 2)});
+    for (int i = 0; i <= nx; ++i)
+      m.positions.push_back({0.02f * i - 0.04f, 0.03f * j - 0.045f, 0.01f * float(i % 2 + j % 2)});
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i) {
       uint32_t a = uint32_t(j * (nx + 1) + i);
@@ -51,7 +52,8 @@ Maskle test_maskle() {
   m.landmarks = {5, 9, 7, 12, 17, 2, 15, 16, 18, 19};
   m.tongue = {11, 12, 13};
   for (uint32_t j = 0; j < J; ++j)
-    m.anchors.push_back({j % uint32_t(m.triangles.size()), glm::vec3(0.2f, 0.3f, 0.5f), glm::vec3(0.1f * j, -0.2f, 0.3f)});
+    m.anchors.push_back(
+        {j % uint32_t(m.triangles.size()), glm::vec3(0.2f, 0.3f, 0.5f), glm::vec3(0.1f * j, -0.2f, 0.3f)});
   return m;
 }
 
@@ -76,7 +78,8 @@ TEST(GltfIo, MaskleRoundTrip) {
       EXPECT_EQ(r.anchors[j].offset, m.anchors[j].offset) << name << ": anchor " << j << " offset";
     }
     ASSERT_EQ(r.weights.size(), m.weights.size()) << name << ": weights size";
-    for (size_t i = 0; i < m.weights.size(); ++i) EXPECT_NEAR(r.weights[i], m.weights[i], 1e-6) << name << ": weight " << i;
+    for (size_t i = 0; i < m.weights.size(); ++i)
+      EXPECT_NEAR(r.weights[i], m.weights[i], 1e-6) << name << ": weight " << i;
     EXPECT_VALID(p);
   }
   Glb glb = read_glb(tmp_path("mask.glb"));
@@ -89,7 +92,9 @@ TEST(GltfIo, MaskleRoundTrip) {
   MarkerPoints pts;
   for (int k = 0; k < marker_count; ++k) pts[size_t(k)] = m.positions[m.landmarks[size_t(k)]];
   for (uint32_t j = 0; j < m.joint_count(); ++j)
-    EXPECT_LT(glm::length(s.joint_positions[j] - anchor_position(m.anchors[j], m.positions, m.triangles, face_frame(pts).size)), 1e-6f)
+    EXPECT_LT(glm::length(s.joint_positions[j] -
+                          anchor_position(m.anchors[j], m.positions, m.triangles, face_frame(pts).size)),
+              1e-6f)
         << "joint " << j << " at its anchor";
 }
 

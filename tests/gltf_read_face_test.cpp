@@ -23,7 +23,8 @@ TEST(GltfIo, AllIndexComponentTypes) {
     if (type == kUByte) idx = bytes_of(std::vector<uint8_t>{0, 1, 2, 0, 2, 3});
     if (type == kUShort) idx = bytes_of(kQuadIndices);
     if (type == kUInt) idx = bytes_of(std::vector<uint32_t>{0, 1, 2, 0, 2, 3});
-    g.mesh_node("face", {{{"attributes", {{"POSITION", g.positions(kQuad)}}}, {"indices", g.accessor(idx, type, "SCALAR", 6)}}});
+    g.mesh_node("face", {{{"attributes", {{"POSITION", g.positions(kQuad)}}},
+                          {"indices", g.accessor(idx, type, "SCALAR", 6)}}});
     const std::string p = tmp_path("idx" + std::to_string(type) + ".glb");
     g.write_glb(p);
     expect_quad(load_face(p), "index componentType " + std::to_string(type));
@@ -32,7 +33,8 @@ TEST(GltfIo, AllIndexComponentTypes) {
 
 TEST(GltfIo, NonIndexedPrimitive) {
   Gltf g;
-  g.mesh_node("face", {{{"attributes", {{"POSITION", g.positions({0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 0, 0, 1, 1, 0, 0, 1, 0})}}}}});
+  g.mesh_node("face",
+              {{{"attributes", {{"POSITION", g.positions({0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 0, 0, 1, 1, 0, 0, 1, 0})}}}}});
   const std::string p = tmp_path("nonindexed.glb");
   g.write_glb(p);
   FaceScene f = load_face(p);
@@ -134,8 +136,9 @@ TEST(GltfIo, MatrixTransformAndNormalInverseTranspose) {
   Gltf g;
   // Non-uniform scale (x3) in a matrix: normals use the inverse transpose and are renormalised.
   const std::vector<float> n = {1, 1, 0, 1, 1, 0, 1, 1, 0, 1, 1, 0};
-  json prim = {{"attributes", {{"POSITION", g.positions(kQuad)}, {"NORMAL", g.accessor(bytes_of(n), kFloat, "VEC3", 4)}}},
-               {"indices", g.accessor(bytes_of(kQuadIndices), kUShort, "SCALAR", 6)}};
+  json prim = {
+      {"attributes", {{"POSITION", g.positions(kQuad)}, {"NORMAL", g.accessor(bytes_of(n), kFloat, "VEC3", 4)}}},
+      {"indices", g.accessor(bytes_of(kQuadIndices), kUShort, "SCALAR", 6)}};
   g.mesh_node("face", {prim}, {{"matrix", {3, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}}});
   const std::string p = tmp_path("matrix.glb");
   g.write_glb(p);
@@ -151,10 +154,13 @@ TEST(GltfIo, QuantizedNormalizedInt16Positions) {
   g.doc["extensionsRequired"] = {"KHR_mesh_quantization"};
   // int16 VEC3 padded to 8 bytes per element (byteStride 8), normalized.
   std::vector<int16_t> q = {0, 0, 0, 0, 32767, 0, 0, 0, 32767, 32767, 0, 0, -32767, 16384, -32768, 0};
-  int a = g.accessor(bytes_of(q), kShort, "VEC3", 4, {{"normalized", true}, {"min", {-32767, 0, -32768}}, {"max", {32767, 32767, 0}}});
+  int a = g.accessor(bytes_of(q), kShort, "VEC3", 4,
+                     {{"normalized", true}, {"min", {-32767, 0, -32768}}, {"max", {32767, 32767, 0}}});
   g.doc["bufferViews"][g.doc["accessors"][a]["bufferView"].get<int>()]["byteStride"] = 8;
-  g.mesh_node("face", {{{"attributes", {{"POSITION", a}}}, {"indices", g.accessor(bytes_of(kQuadIndices), kUShort, "SCALAR", 6)}}},
-              {{"scale", {2, 2, 2}}});
+  g.mesh_node(
+      "face",
+      {{{"attributes", {{"POSITION", a}}}, {"indices", g.accessor(bytes_of(kQuadIndices), kUShort, "SCALAR", 6)}}},
+      {{"scale", {2, 2, 2}}});
   const std::string p = tmp_path("quantized.glb");
   g.write_glb(p);
   FaceScene f = load_face(p);
@@ -167,16 +173,18 @@ TEST(GltfIo, QuantizedNormalizedInt16Positions) {
 TEST(GltfIo, SparseAccessorsAndAccessorWithoutBufferView) {
   Gltf g;
   // POSITION: the quad with vertex 2 replaced by (5, 5, 0) through a sparse substitution.
-  json sparse = {{"count", 1},
-                 {"indices", {{"bufferView", g.view(bytes_of(std::vector<uint8_t>{2, 0, 0, 0}))}, {"componentType", kUByte}}},
-                 {"values", {{"bufferView", g.view(bytes_of(std::vector<float>{5, 5, 0}))}}}};
+  json sparse = {
+      {"count", 1},
+      {"indices", {{"bufferView", g.view(bytes_of(std::vector<uint8_t>{2, 0, 0, 0}))}, {"componentType", kUByte}}},
+      {"values", {{"bufferView", g.view(bytes_of(std::vector<float>{5, 5, 0}))}}}};
   int pos = g.positions(kQuad);
   g.doc["accessors"][pos]["sparse"] = sparse;
   g.doc["accessors"][pos]["max"] = {5, 5, 0};
   // NORMAL: no bufferView (zeros) and a sparse substitution of all four normals.
-  json nsparse = {{"count", 4},
-                  {"indices", {{"bufferView", g.view(bytes_of(std::vector<uint16_t>{0, 1, 2, 3}))}, {"componentType", kUShort}}},
-                  {"values", {{"bufferView", g.view(bytes_of(kQuadNormals))}}}};
+  json nsparse = {
+      {"count", 4},
+      {"indices", {{"bufferView", g.view(bytes_of(std::vector<uint16_t>{0, 1, 2, 3}))}, {"componentType", kUShort}}},
+      {"values", {{"bufferView", g.view(bytes_of(kQuadNormals))}}}};
   g.doc["accessors"].push_back({{"componentType", kFloat}, {"type", "VEC3"}, {"count", 4}, {"sparse", nsparse}});
   int nor = int(g.doc["accessors"].size() - 1);
   g.mesh_node("face", {{{"attributes", {{"POSITION", pos}, {"NORMAL", nor}}},
@@ -247,7 +255,8 @@ TEST(GltfIo, QuantizedUnnormalizedPositionsInMillimetres) {
   int nor = g.accessor(bytes_of(n), kByte, "VEC3", 4, {{"normalized", true}});
   g.doc["bufferViews"][g.doc["accessors"][nor]["bufferView"].get<int>()]["byteStride"] = 4;
   int idx = g.accessor(bytes_of(std::vector<uint8_t>{0, 1, 2, 0, 2, 3}), kUByte, "SCALAR", 6);
-  g.mesh_node("face", {{{"attributes", {{"POSITION", pos}, {"NORMAL", nor}}}, {"indices", idx}}}, {{"scale", {0.001, 0.001, 0.001}}});
+  g.mesh_node("face", {{{"attributes", {{"POSITION", pos}, {"NORMAL", nor}}}, {"indices", idx}}},
+              {{"scale", {0.001, 0.001, 0.001}}});
   const std::string p = tmp_path("mm.glb");
   g.write_glb(p);
   FaceScene f = load_face(p);
@@ -258,7 +267,8 @@ TEST(GltfIo, QuantizedUnnormalizedPositionsInMillimetres) {
   EXPECT_LT(glm::length(f.mesh.normals[2] - glm::vec3(0, 0, 1)), 1e-6f) << "unit normal after the 0.001 scale";
   FaceRig rig = test_rig(f, 2);
   write_rigged_face(f, rig, tmp_path("mm_rigged.glb"));
-  EXPECT_EQ(load_skinned(tmp_path("mm_rigged.glb")).mesh.positions, f.mesh.positions) << "written in metres, same positions";
+  EXPECT_EQ(load_skinned(tmp_path("mm_rigged.glb")).mesh.positions, f.mesh.positions)
+      << "written in metres, same positions";
   EXPECT_VALID(tmp_path("mm_rigged.glb"));
 }
 

@@ -150,7 +150,8 @@ TEST(GltfIo, ExistingSkinParentJointOption) {
   EXPECT_NEAR(s.weights[1 * 6 + 1], 0.75f, 1e-6f) << "head unchanged";
   EXPECT_NEAR(s.weights[1 * 6 + 4], 0.25f * 0.4f, 1e-6f) << "jaw = spine x 0.4";
   o.parent_joint = "neck";
-  Error e = error_of([&] { write_rigged_face(f, facial_rig(f), tmp_path("merge_neck.glb"), o); }, "unknown parent joint");
+  Error e =
+      error_of([&] { write_rigged_face(f, facial_rig(f), tmp_path("merge_neck.glb"), o); }, "unknown parent joint");
   EXPECT_EQ(e.code(), ExitCode::usage) << e.what();
   EXPECT_EQ(e.field(), "--parent-joint") << e.what();
   EXPECT_NE(std::string(e.what()).find("'head'"), std::string::npos) << "lists the joints: " << e.what();
@@ -158,7 +159,8 @@ TEST(GltfIo, ExistingSkinParentJointOption) {
   const std::string plain = tmp_path("merge_plain.glb");
   quad_gltf().write_glb(plain);
   FaceScene q = load_face(plain);
-  e = error_of([&] { write_rigged_face(q, test_rig(q, 1), tmp_path("merge_plain_out.glb"), o); }, "--parent-joint without a skin");
+  e = error_of([&] { write_rigged_face(q, test_rig(q, 1), tmp_path("merge_plain_out.glb"), o); },
+               "--parent-joint without a skin");
   EXPECT_EQ(e.code(), ExitCode::usage) << e.what();
 }
 
@@ -166,7 +168,8 @@ TEST(GltfIo, BindMeshRigidlyToAJoint) {
   Gltf g;
   g.mesh_node("face", {quad_primitive(g)});
   const float s = std::sqrt(0.5f);
-  g.mesh_node("eye", {quad_primitive(g)}, {{"translation", {0.3, 0.6, 0.1}}, {"rotation", {0, s, 0, s}}, {"scale", {0.1, 0.1, 0.1}}});
+  g.mesh_node("eye", {quad_primitive(g)},
+              {{"translation", {0.3, 0.6, 0.1}}, {"rotation", {0, s, 0, s}}, {"scale", {0.1, 0.1, 0.1}}});
   const std::string in = tmp_path("bind_in.glb");
   g.write_glb(in);
   FaceScene f = load_face(in, {"face"});
@@ -186,11 +189,13 @@ TEST(GltfIo, BindMeshRigidlyToAJoint) {
   for (const json& n : glb.doc["scenes"][0]["nodes"]) EXPECT_NE(n, 1) << "no longer a scene root";
   const FaceScene eye_after = load_face(out, {"eye"});
   for (size_t i = 0; i < 4; ++i)
-    EXPECT_LT(glm::length(eye_after.mesh.positions[i] - eye_before.mesh.positions[i]), 1e-6f) << "eye vertex " << i << " stays put";
+    EXPECT_LT(glm::length(eye_after.mesh.positions[i] - eye_before.mesh.positions[i]), 1e-6f)
+        << "eye vertex " << i << " stays put";
   EXPECT_VALID(out);
-  for (auto [bind, what] : {std::make_pair(std::make_pair(std::string("nose"), std::string("joint1")), "unknown mesh"),
-                            std::make_pair(std::make_pair(std::string("eye"), std::string("nope")), "unknown joint"),
-                            std::make_pair(std::make_pair(std::string("face"), std::string("joint1")), "the face mesh")}) {
+  for (auto [bind, what] :
+       {std::make_pair(std::make_pair(std::string("nose"), std::string("joint1")), "unknown mesh"),
+        std::make_pair(std::make_pair(std::string("eye"), std::string("nope")), "unknown joint"),
+        std::make_pair(std::make_pair(std::string("face"), std::string("joint1")), "the face mesh")}) {
     o.bind = {bind};
     Error e = error_of([&] { write_rigged_face(f, rig, tmp_path("bind_bad.glb"), o); }, what);
     EXPECT_EQ(e.code(), ExitCode::usage) << what << ": " << e.what();

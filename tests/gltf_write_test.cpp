@@ -37,7 +37,8 @@ TEST(GltfIo, RiggedFaceReadsBack) {
     EXPECT_EQ(s.joint_names, rig.joint_names) << name << ": joint names in rig order";
     EXPECT_EQ(s.joint_parents, rig.joint_parents) << name << ": joint parents";
     for (size_t j = 0; j < 8; ++j)
-      EXPECT_LT(glm::length(s.joint_positions[j] - rig.joint_positions[j]), 1e-6f) << name << ": joint " << j << " position";
+      EXPECT_LT(glm::length(s.joint_positions[j] - rig.joint_positions[j]), 1e-6f)
+          << name << ": joint " << j << " position";
     ASSERT_EQ(s.weights.size(), 8u * 8u) << name << ": dense weights";
     for (size_t v = 0; v < 8; ++v)
       for (size_t j = 0; j < 8; ++j) {
@@ -74,10 +75,12 @@ TEST(GltfIo, RiggedNestedFaceIsBakedToTheRoot) {
   FaceScene again = load_face(out);
   EXPECT_EQ(again.world, glm::mat4(1.0f)) << "the skinned mesh node has no transform";
   for (size_t i = 0; i < 4; ++i)
-    EXPECT_LT(glm::length(again.mesh.normals[i] - f.mesh.normals[i]), 1e-6f) << "normal " << i << " (mirrored transform)";
+    EXPECT_LT(glm::length(again.mesh.normals[i] - f.mesh.normals[i]), 1e-6f)
+        << "normal " << i << " (mirrored transform)";
   for (size_t t = 0; t < again.mesh.triangles.size(); ++t) {  // winding still gives the same facing
     const glm::uvec3 tri = again.mesh.triangles[t];
-    glm::vec3 n = glm::cross(again.mesh.positions[tri.y] - again.mesh.positions[tri.x], again.mesh.positions[tri.z] - again.mesh.positions[tri.x]);
+    glm::vec3 n = glm::cross(again.mesh.positions[tri.y] - again.mesh.positions[tri.x],
+                             again.mesh.positions[tri.z] - again.mesh.positions[tri.x]);
     EXPECT_GT(glm::dot(n, f.mesh.normals[tri.x]), 0.0f) << "triangle " << t << " faces along its normals";
   }
   EXPECT_VALID(out);
@@ -87,18 +90,21 @@ TEST(GltfIo, RiggedNestedFaceIsBakedToTheRoot) {
 const std::string kPngA(
     "\x89\x50\x4e\x47\x0d\x0a\x1a\x0a\x00\x00\x00\x0d\x49\x48\x44\x52\x00\x00\x00\x01\x00\x00\x00\x01\x08\x02\x00\x00"
     "\x00\x90\x77\x53\xde\x00\x00\x00\x0c\x49\x44\x41\x54\x78\x9c\x63\x10\x50\x30\x00\x00\x00\xa4\x00\x61\x34\x66\x7d"
-    "\x72\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82", 69);
+    "\x72\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82",
+    69);
 const std::string kPngB(
     "\x89\x50\x4e\x47\x0d\x0a\x1a\x0a\x00\x00\x00\x0d\x49\x48\x44\x52\x00\x00\x00\x01\x00\x00\x00\x01\x08\x02\x00\x00"
     "\x00\x90\x77\x53\xde\x00\x00\x00\x0c\x49\x44\x41\x54\x78\x9c\x63\x58\xb0\xe1\x00\x00\x04\x04\x02\x11\xeb\x61\x28"
-    "\x74\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82", 69);
+    "\x74\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82",
+    69);
 
 TEST(GltfIo, ImagesAreKeptByteIdentical) {
   // Three images: in a bufferView, an external file beside the .gltf, a data URI. All must come
   // out byte-identical (never re-encoded), embedded in the output, in whatever directory it is.
   Gltf g;
   json prim = quad_primitive(g);
-  prim["attributes"]["TEXCOORD_0"] = g.accessor(bytes_of(std::vector<float>{0, 0, 1, 0, 1, 1, 0, 1}), kFloat, "VEC2", 4);
+  prim["attributes"]["TEXCOORD_0"] =
+      g.accessor(bytes_of(std::vector<float>{0, 0, 1, 0, 1, 1, 0, 1}), kFloat, "VEC2", 4);
   prim["material"] = 0;
   g.mesh_node("face", {prim});
   g.doc["materials"] = {{{"name", "skin"},
@@ -137,7 +143,8 @@ TEST(GltfIo, ImagesAreKeptByteIdentical) {
   const std::string out2 = tmp_path("tex_out.gltf");
   write_unchanged(f, out2);
   json doc = json::parse(read_file(out2));
-  for (size_t i = 0; i < 3; ++i) EXPECT_TRUE(doc["images"][i].contains("bufferView")) << "image " << i << " in the .bin";
+  for (size_t i = 0; i < 3; ++i)
+    EXPECT_TRUE(doc["images"][i].contains("bufferView")) << "image " << i << " in the .bin";
   EXPECT_VALID(out2);
 }
 

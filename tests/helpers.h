@@ -20,8 +20,7 @@ namespace maskle::test {
 inline TriMesh grid(int nx, int ny, float x0, float x1, float y0, float y1, float z0 = 0.0f) {
   TriMesh m;
   for (int j = 0; j <= ny; ++j)
-    for (int i = 0; i <= nx; ++i)
-      m.positions.push_back({x0 + (x1 - x0) * i / nx, y0 + (y1 - y0) * j / ny, z0});
+    for (int i = 0; i <= nx; ++i) m.positions.push_back({x0 + (x1 - x0) * i / nx, y0 + (y1 - y0) * j / ny, z0});
   auto id = [&](int i, int j) { return uint32_t(j * (nx + 1) + i); };
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i) {
@@ -36,12 +35,12 @@ inline TriMesh grid(int nx, int ny, float x0, float x1, float y0, float y1, floa
 // outward-facing triangles.
 inline TriMesh icosphere(int levels, float radius = 1.0f, glm::vec3 centre = glm::vec3(0.0f)) {
   const float t = (1.0f + std::sqrt(5.0f)) / 2.0f;
-  std::vector<glm::vec3> p = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                              {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  std::vector<glm::vec3> p = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+                              {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
   for (auto& q : p) q = glm::normalize(q);
-  std::vector<glm::uvec3> f = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-                               {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
-                               {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+  std::vector<glm::uvec3> f = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+                               {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+                               {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
   for (int l = 0; l < levels; ++l) {
     std::map<std::pair<uint32_t, uint32_t>, uint32_t> mid;
     auto midpoint = [&](uint32_t a, uint32_t b) {

@@ -5,10 +5,10 @@
 #include <limits>
 #include <string>
 
+#include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/mat4x4.hpp>
-#include <gtest/gtest.h>
 
 #include "helpers.h"
 #include "maskle/error.h"
@@ -101,8 +101,8 @@ TEST(Anchor, MakeAnchorPicksTheNearestTriangleAndClampsTheBarycentric) {
   // Beside the grid, far off its +X edge: the closest point lies on the edge x = 1.
   const JointAnchor a = make_anchor({3.0f, 0.1f, 0.5f}, g.positions, g.triangles, 1.0f);
   const glm::uvec3 t = g.triangles[a.triangle];
-  const glm::vec3 base = a.barycentric.x * g.positions[t.x] + a.barycentric.y * g.positions[t.y] +
-                         a.barycentric.z * g.positions[t.z];
+  const glm::vec3 base =
+      a.barycentric.x * g.positions[t.x] + a.barycentric.y * g.positions[t.y] + a.barycentric.z * g.positions[t.z];
   EXPECT_NEAR(base.x, 1.0f, 1e-6f) << "closest point is on the grid's right edge";
   EXPECT_NEAR(base.y, 0.1f, 1e-6f) << "closest point keeps the joint's y";
   for (int k = 0; k < 3; ++k) {
@@ -148,18 +148,20 @@ TEST(Anchor, RoundTripInFrontBehindAndBesideTheMask) {
 TEST(Anchor, RoundTripOnACurvedMask) {
   const TriMesh s = test::icosphere(1, 0.08f, {0.0f, 0.7f, 0.1f});
   const float size = 0.066f;
-  for (const glm::vec3& j : {glm::vec3(0.0f, 0.7f, 0.1f), glm::vec3(0.03f, 0.75f, 0.2f), glm::vec3(-0.1f, 0.6f, 0.05f)}) {
+  for (const glm::vec3& j :
+       {glm::vec3(0.0f, 0.7f, 0.1f), glm::vec3(0.03f, 0.75f, 0.2f), glm::vec3(-0.1f, 0.6f, 0.05f)}) {
     const JointAnchor a = make_anchor(j, s.positions, s.triangles, size);
     const glm::vec3 q = anchor_position(a, s.positions, s.triangles, size);
-    EXPECT_LT(glm::length(q - j), 1e-6f) << "round trip on a sphere for joint (" << j.x << ", " << j.y << ", " << j.z << ")";
+    EXPECT_LT(glm::length(q - j), 1e-6f) << "round trip on a sphere for joint (" << j.x << ", " << j.y << ", " << j.z
+                                         << ")";
   }
 }
 
 TEST(Anchor, FollowsARigidMotionAndUniformScaleOfTheMask) {
   const TriMesh g = test::grid(5, 3, -0.05f, 0.05f, -0.03f, 0.03f, 0.17f);
   const float size = 0.0659f;
-  const std::vector<glm::vec3> joints = {{0.0f, 0.0275f, 0.0161f}, {0.03f, 0.0024f, 0.1708f}, {-0.0337f, 0.09f, 0.172f},
-                                         {0.0f, -0.015f, 0.14f}};
+  const std::vector<glm::vec3> joints = {
+      {0.0f, 0.0275f, 0.0161f}, {0.03f, 0.0024f, 0.1708f}, {-0.0337f, 0.09f, 0.172f}, {0.0f, -0.015f, 0.14f}};
   glm::mat4 m(1.0f);
   m = glm::translate(m, glm::vec3(0.3f, -1.2f, 0.05f));
   m = glm::rotate(m, 0.7f, glm::normalize(glm::vec3(0.3f, 1.0f, -0.2f)));

@@ -17,7 +17,8 @@ static Maskle landmark_mask() {
   }
   m.positions.push_back({0.0f, 0.3f, 0.2f});
   m.triangles = {{0, 1, 10}};
-  return test::maskle_from_mesh(m, {}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
+  return test::maskle_from_mesh(
+      m, {}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
 }
 
 TEST(Placement, RecoversAKnownSimilarityTransform) {

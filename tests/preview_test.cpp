@@ -38,8 +38,8 @@ SkinnedMesh face_like_skin(int n = 24) {
   s.mesh = test::grid(n, n, -1.0f, 1.0f, -1.0f, 1.0f);
   s.joint_names = {"root", "upper_lip", "lower_lip", "mouth_corner_L", "mouth_corner_R", "brow_L", "brow_R", "jaw"};
   s.joint_parents = {-1, 0, 7, 0, 0, 0, 0, 0};  // lower_lip under the jaw
-  s.joint_positions = {{0, 0, -1}, {0, 0.1f, 0}, {0, -0.1f, 0}, {0.4f, 0, 0}, {-0.4f, 0, 0},
-                       {0.4f, 0.7f, 0}, {-0.4f, 0.7f, 0}, {0, 0, -1}};
+  s.joint_positions = {{0, 0, -1},    {0, 0.1f, 0},    {0, -0.1f, 0},    {0.4f, 0, 0},
+                       {-0.4f, 0, 0}, {0.4f, 0.7f, 0}, {-0.4f, 0.7f, 0}, {0, 0, -1}};
   const size_t nj = s.joint_names.size();
   s.weights.assign(s.mesh.positions.size() * nj, 0.0f);
   for (size_t v = 0; v < s.mesh.positions.size(); ++v) {
@@ -96,9 +96,9 @@ TEST(Preview, HeatmapColoursMapWeights) {
   const glm::u8vec3 low = colormap(0.0f, Colormap::viridis), high = colormap(1.0f, Colormap::viridis);
   EXPECT_EQ(img.at(1, 1), glm::u8vec3(30, 32, 36)) << "the background";
   EXPECT_TRUE(close_to(img.at(16, 32), low)) << "weight 0 is viridis(0), got " << int(img.at(16, 32).x) << ","
-                                              << int(img.at(16, 32).y) << "," << int(img.at(16, 32).z);
+                                             << int(img.at(16, 32).y) << "," << int(img.at(16, 32).z);
   EXPECT_TRUE(close_to(img.at(48, 32), high)) << "weight 1 is viridis(1), got " << int(img.at(48, 32).x) << ","
-                                               << int(img.at(48, 32).y) << "," << int(img.at(48, 32).z);
+                                              << int(img.at(48, 32).y) << "," << int(img.at(48, 32).z);
   EXPECT_FALSE(close_to(img.at(16, 32), high)) << "the two halves must differ";
   // The same flat plane shaded and seen from the front lights both halves alike.
   const Image grey = render_shaded(s.mesh, f, PreviewView::front, 64, 64);
@@ -164,7 +164,7 @@ TEST(Preview, SheetIsDeterministicAndThreadIndependent) {
   const SkinnedMesh result = face_like_skin(16);
   SkinnedMesh gold = result;
   for (float& w : gold.weights) w = w * 0.5f;  // rows renormalise to the same values ...
-  gold.weights[0] = 1.0f;                        // ... but one vertex differs
+  gold.weights[0] = 1.0f;                      // ... but one vertex differs
   PreviewOptions o;
   o.tile = 96;
   o.result_file = "result.glb";
@@ -202,8 +202,8 @@ TEST(Preview, PngRoundTrips) {
   img.set(-1, 0, {1, 2, 3});  // outside: ignored
   const std::string png = encode_png(img);
   int w = 0, h = 0, n = 0;
-  unsigned char* data = stbi_load_from_memory(reinterpret_cast<const unsigned char*>(png.data()), int(png.size()), &w,
-                                              &h, &n, 3);
+  unsigned char* data =
+      stbi_load_from_memory(reinterpret_cast<const unsigned char*>(png.data()), int(png.size()), &w, &h, &n, 3);
   ASSERT_NE(data, nullptr) << "stb_image decodes what we wrote";
   EXPECT_EQ(w, 7) << "the decoded width";
   EXPECT_EQ(h, 5) << "the decoded height";
@@ -255,7 +255,8 @@ TEST(Preview, ErrorPaths) {
     EXPECT_EQ(e.field(), "meshes") << "the error names the meshes";
   }
   const PreviewFrame f = preview_frame(result);
-  EXPECT_THROW(render_field(result.mesh, std::vector<float>(3, 0.0f), f, PreviewView::front, 8, 8), std::invalid_argument)
+  EXPECT_THROW(render_field(result.mesh, std::vector<float>(3, 0.0f), f, PreviewView::front, 8, 8),
+               std::invalid_argument)
       << "a field that is not #V";
   EXPECT_THROW(render_shaded(result.mesh, f, PreviewView::front, 0, 8), std::invalid_argument) << "an empty view";
   try {
@@ -270,7 +271,8 @@ TEST(Preview, FitPreviewOnTheExample) {
   // The real thing, small: the bundled face rigged through the library, written as DIR/preview.png.
   const std::string root = MASKLE_TEST_DATA;
   FaceScene face = load_face(root + "/examples/mh_neutral/face.glb");
-  MarkerIndices markers = load_markers(root + "/examples/mh_neutral/markers.json", uint32_t(face.mesh.positions.size()));
+  MarkerIndices markers =
+      load_markers(root + "/examples/mh_neutral/markers.json", uint32_t(face.mesh.positions.size()));
   Maskle mk = load_maskle(root + "/maskles/default.glb");
   FitResult fit = fit_face(face.mesh, face.path, markers, mk, fit_options_for(Method::maskle));
   const SkinnedMesh skin = skinned_from_fit(face, fit);
@@ -289,8 +291,8 @@ TEST(Preview, FitPreviewOnTheExample) {
   ASSERT_TRUE(in.good()) << path;
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   int w = 0, h = 0, n = 0;
-  unsigned char* data = stbi_load_from_memory(reinterpret_cast<const unsigned char*>(bytes.data()), int(bytes.size()),
-                                              &w, &h, &n, 3);
+  unsigned char* data =
+      stbi_load_from_memory(reinterpret_cast<const unsigned char*>(bytes.data()), int(bytes.size()), &w, &h, &n, 3);
   ASSERT_NE(data, nullptr) << "stb_image decodes the written preview";
   EXPECT_EQ(w, 4 * o.tile) << "the preview is columns x tile wide";
   // The jaw-open front view differs from the rest view: the bones move the face.
@@ -301,7 +303,8 @@ TEST(Preview, FitPreviewOnTheExample) {
   posed.normals.clear();
   TriMesh still = skin.mesh;
   still.normals.clear();
-  EXPECT_NE(render_shaded(posed, f, PreviewView::front, 64, 64).rgb, render_shaded(still, f, PreviewView::front, 64, 64).rgb)
+  EXPECT_NE(render_shaded(posed, f, PreviewView::front, 64, 64).rgb,
+            render_shaded(still, f, PreviewView::front, 64, 64).rgb)
       << "opening the jaw changes the picture";
 }
 

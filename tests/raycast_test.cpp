@@ -26,8 +26,7 @@ const TriMesh& sphere() {
 
 glm::vec3 reconstruct(const TriMesh& m, const RayHit& h) {
   const glm::uvec3 t = m.triangles[h.triangle];
-  return h.barycentric.x * m.positions[t.x] + h.barycentric.y * m.positions[t.y] +
-         h.barycentric.z * m.positions[t.z];
+  return h.barycentric.x * m.positions[t.x] + h.barycentric.y * m.positions[t.y] + h.barycentric.z * m.positions[t.z];
 }
 
 void expect_valid_barycentric(const RayHit& h, const char* what) {
@@ -186,8 +185,7 @@ TEST(RayCaster, ConcurrentQueriesMatchSingleThread) {
   for (size_t i = 0; i < dirs.size(); ++i) origins.push_back({u(rng), u(rng), u(rng)});
 
   auto run = [&](size_t i) {
-    return std::make_pair(rc.intersect(origins[i], dirs[i], 0.0f, 10.0f),
-                          rc.intersect_both(origins[i], dirs[i], 0.0f));
+    return std::make_pair(rc.intersect(origins[i], dirs[i], 0.0f, 10.0f), rc.intersect_both(origins[i], dirs[i], 0.0f));
   };
   std::vector<std::pair<RayHit, RayHit>> expected(dirs.size()), got(dirs.size());
   for (size_t i = 0; i < dirs.size(); ++i) expected[i] = run(i);

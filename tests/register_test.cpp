@@ -21,14 +21,16 @@ TEST(Register, PullsAnOffsetCapOntoTheSphere) {
       cap.positions.push_back(big.positions[i]);
     }
   for (const glm::uvec3& t : big.triangles)
-    if (id[t.x] >= 0 && id[t.y] >= 0 && id[t.z] >= 0) cap.triangles.push_back({uint32_t(id[t.x]), uint32_t(id[t.y]), uint32_t(id[t.z])});
+    if (id[t.x] >= 0 && id[t.y] >= 0 && id[t.z] >= 0)
+      cap.triangles.push_back({uint32_t(id[t.x]), uint32_t(id[t.y]), uint32_t(id[t.z])});
   MarkerIndices lm;
   MarkerPoints markers;
   for (int k = 0; k < marker_count; ++k) {
     lm[k] = uint32_t(k * 7);
     markers[k] = glm::normalize(cap.positions[lm[k]]);
   }
-  Maskle m = test::maskle_from_mesh(cap, {}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
+  Maskle m = test::maskle_from_mesh(
+      cap, {}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
   std::vector<glm::vec3> x = cap.positions;
   RegisterOptions o;
   o.max_distance = 0.5f;
@@ -60,7 +62,8 @@ TEST(Register, ClosestPointRoundsNeedTheFaceTree) {
     lm[k] = uint32_t(k);
     markers[k] = glm::normalize(cap.positions[k]);
   }
-  Maskle m = test::maskle_from_mesh(cap, {}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
+  Maskle m = test::maskle_from_mesh(
+      cap, {}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
   std::vector<glm::vec3> x = cap.positions;
   o.iterations = 8;
   o.max_distance = 0.5f;

@@ -152,7 +152,7 @@ TEST(TriangleTree, DegenerateInputTrianglesAreSkipped) {
   g.positions.push_back({0.3f, 0.2f, 1.5f});
   g.positions.push_back({0.3f, 0.2f, 1.0f});
   std::vector<glm::uvec3> tris;
-  std::vector<uint32_t> grid_index;  // caller's index of each grid triangle
+  std::vector<uint32_t> grid_index;            // caller's index of each grid triangle
   tris.push_back({base, base + 1, base + 2});  // collinear, vertical at (0.3, 0.2)
   for (size_t i = 0; i < g.triangles.size(); ++i) {
     if (i % 5 == 0) tris.push_back({base, base, base + 1});  // repeated vertex

@@ -75,7 +75,8 @@ TEST(Transfer, ReproducesTheMaskWeightsAtItsVerticesAndSumsToOne) {
     for (size_t v = 0; v < face.positions.size(); ++v) {
       float sum = 0.0f;
       const glm::vec3 at(face.positions[v].x, face.positions[v].y, 0.0f);  // the mask vertex it lies on
-      const float expected[3] = {1.0f - linear_weight(at, 1) - linear_weight(at, 2), linear_weight(at, 1), linear_weight(at, 2)};
+      const float expected[3] = {1.0f - linear_weight(at, 1) - linear_weight(at, 2), linear_weight(at, 1),
+                                 linear_weight(at, 2)};
       for (uint32_t j = 0; j < 3; ++j) {
         EXPECT_NEAR(r.w[v * 3 + j], expected[j], 1e-5f) << "vertex " << v << " joint " << j;
         sum += r.w[v * 3 + j];
@@ -93,7 +94,8 @@ TEST(Transfer, InterpolatesBetweenVerticesAndCastsBothWays) {
   TransferRun r = run(face, m, o);
   EXPECT_EQ(r.stats.ray_hits, face.positions.size());
   for (size_t v = 0; v < face.positions.size(); ++v)
-    EXPECT_NEAR(r.w[v * 3 + 1], linear_weight(face.positions[v], 1), 1e-5f) << "barycentric reproduces a linear field, vertex " << v;
+    EXPECT_NEAR(r.w[v * 3 + 1], linear_weight(face.positions[v], 1), 1e-5f)
+        << "barycentric reproduces a linear field, vertex " << v;
 }
 
 TEST(Transfer, VerticesWithoutAHitStayOnTheRoot) {

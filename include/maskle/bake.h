@@ -5,8 +5,8 @@
 
 #include "maskle/fit.h"
 #include "maskle/gltf_io.h"
-#include "maskle/maskle_asset.h"
 #include "maskle/markers.h"
+#include "maskle/maskle_asset.h"
 
 namespace maskle {
 

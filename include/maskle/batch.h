@@ -26,7 +26,8 @@ struct Manifest {
 
 // {"characters": [{"name", "face", "markers", "maskle"?, "output", "gold"?}, ...]}. Throws
 // Error(input, file, "characters[3].face") for syntax errors, missing or non-string fields, unknown
-// fields, duplicate names or outputs, an output that is another entry's input. `base_dir` is prepended to relative paths ("" keeps them).
+// fields, duplicate names or outputs, an output that is another entry's input. `base_dir` is prepended to relative
+// paths ("" keeps them).
 Manifest parse_manifest_json(const std::string& text, const std::string& file, const std::string& base_dir);
 // CSV: a header row naming the columns (name, face, markers, output required; maskle, gold
 // optional; any order), one row per character, empty cells for absent optional values, RFC 4180
@@ -61,30 +62,30 @@ struct BatchScore {
 };
 
 struct BatchItem {
-  size_t index = 0;                 // position in the manifest
-  BatchEntry entry;                 // as resolved (maskle: the file actually used)
+  size_t index = 0;  // position in the manifest
+  BatchEntry entry;  // as resolved (maskle: the file actually used)
   BatchStatus status = BatchStatus::failed;
-  std::string reason;               // one line; empty when ok
-  int exit_code = 0;                // the code `maskle fit`/`compare` would have exited with
+  std::string reason;  // one line; empty when ok
+  int exit_code = 0;   // the code `maskle fit`/`compare` would have exited with
   unsigned vertices = 0;
   std::vector<std::pair<std::string, double>> stages;  // stage name -> seconds, in order
   double total_seconds = 0.0;
   bool has_score = false;
   BatchScore score;
-  bool gate_exceeded = false;       // score.case_mean > max_mean
+  bool gate_exceeded = false;  // score.case_mean > max_mean
   std::vector<std::string> warnings;
 };
 
 struct BatchSummary {
   std::string manifest;
-  size_t manifest_entries = 0;      // entries in the whole manifest
-  std::string shard;                // "i/N", or "merged"
+  size_t manifest_entries = 0;  // entries in the whole manifest
+  std::string shard;            // "i/N", or "merged"
   std::string method = "maskle";
   int jobs = 1;
-  double max_mean = -1.0;           // < 0: no gate
-  double wall_seconds = 0.0;        // merged: the longest shard
-  std::vector<BatchItem> items;     // ascending manifest index
-  std::vector<size_t> missing;      // merged: manifest indices no shard reported
+  double max_mean = -1.0;        // < 0: no gate
+  double wall_seconds = 0.0;     // merged: the longest shard
+  std::vector<BatchItem> items;  // ascending manifest index
+  std::vector<size_t> missing;   // merged: manifest indices no shard reported
 };
 
 // 6 (ExitCode::batch) if any item failed or any entry is missing, else 5 (ExitCode::gate) if any
@@ -92,10 +93,10 @@ struct BatchSummary {
 int batch_exit_code(const BatchSummary& s);
 
 struct BatchOptions {
-  int jobs = 0;                     // parallel characters; 0 = hardware cores
+  int jobs = 0;  // parallel characters; 0 = hardware cores
   Shard shard;
   bool skip_existing = false;
-  double max_mean = -1.0;           // < 0: no gate
+  double max_mean = -1.0;  // < 0: no gate
   Method method = Method::maskle;
   std::string method_name = "maskle";
   // Maskle for entries without one; called at most once, only when some entry needs it (may throw).
@@ -110,8 +111,9 @@ struct BatchOptions {
 
 // Runs the shard of the manifest. Never throws for a character's failure: it is recorded in its
 // item. An output's missing directories are created; with a gold rig the written (or, skipped, the
-// existing) output is scored like `maskle compare`, with gold_weights.f32 beside the gold when present. Each Maskle file is loaded once and shared read-only by all jobs. While it runs, the inner
-// parallelism of each fit is limited to max(1, cores / jobs) threads (process-wide).
+// existing) output is scored like `maskle compare`, with gold_weights.f32 beside the gold when present. Each Maskle
+// file is loaded once and shared read-only by all jobs. While it runs, the inner parallelism of each fit is limited to
+// max(1, cores / jobs) threads (process-wide).
 BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options);
 
 // The summary JSON (docs/batch.md) and back. parse_summary throws Error(input, file, field).

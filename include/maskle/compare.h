@@ -1,5 +1,5 @@
 // Comparison of a result's weights with a gold-standard rig (the paper's Table 1 measure, section 4;
-// the scoring rule of ../shared/bench/README.md, reproduced exactly).
+// the benchmark's scoring rule in MASKLE_BENCH_DIR/README.md, reproduced exactly).
 #pragma once
 #include <cstdint>
 #include <string>
@@ -18,18 +18,18 @@ struct CompareOptions {
 
 struct BoneScore {
   std::string name;
-  double mean_percent = 0.0;   // mean |gold - result| over the scored set, x 100
-  double max_abs = 0.0;        // largest |gold - result| (0..1)
+  double mean_percent = 0.0;  // mean |gold - result| over the scored set, x 100
+  double max_abs = 0.0;       // largest |gold - result| (0..1)
 };
 
 struct CompareResult {
-  std::vector<BoneScore> bones;    // the seven facial bones, in facial_bone_names() order
-  double mean_percent = 0.0;       // mean of the seven: the paper's figure
-  double rest_percent = 0.0;       // the rest group's mean error
-  double max_abs = 0.0;            // worst vertex's largest facial-bone difference
-  uint32_t worst_vertex = 0;       // its index
-  double dominant_agreement = 0.0; // share of scored vertices whose argmax over the 8 groups agrees
-  uint32_t scored = 0;             // |M|
+  std::vector<BoneScore> bones;     // the seven facial bones, in facial_bone_names() order
+  double mean_percent = 0.0;        // mean of the seven: the paper's figure
+  double rest_percent = 0.0;        // the rest group's mean error
+  double max_abs = 0.0;             // worst vertex's largest facial-bone difference
+  uint32_t worst_vertex = 0;        // its index
+  double dominant_agreement = 0.0;  // share of scored vertices whose argmax over the 8 groups agrees
+  uint32_t scored = 0;              // |M|
   uint32_t vertices = 0;
   std::vector<std::string> missing_joints;  // facial names the result lacks
 };
@@ -47,7 +47,7 @@ std::vector<double> grouped_weights(const SkinnedMesh& skin);
 
 namespace maskle {
 
-// The benchmark's untruncated gold weights (../shared/bench/README.md: raw little-endian float32,
+// The benchmark's untruncated gold weights (MASKLE_BENCH_DIR/README.md: raw little-endian float32,
 // #V rows x 8 columns rest + facial_bone_names()). Replaces gold's joints and weights with them.
 // Throws Error(input, path, ...) when the size is not #V x 8.
 void use_gold_weights_f32(SkinnedMesh& gold, const std::string& path);

@@ -18,7 +18,6 @@ struct EnvelopeOptions {
 // Bones are segments from joint j to tails[j] (a point for tails[j] == joints[j]); joint 0 is the
 // root and takes the remainder. Returns #V x #J rows summing to 1.
 WeightRows envelope_weights(const std::vector<glm::vec3>& positions, const std::vector<glm::vec3>& joints,
-                            const std::vector<glm::vec3>& tails, float size,
-                            const EnvelopeOptions& options = {});
+                            const std::vector<glm::vec3>& tails, float size, const EnvelopeOptions& options = {});
 
 }  // namespace maskle

@@ -10,8 +10,8 @@
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
-#include "maskle/maskle_asset.h"
 #include "maskle/markers.h"
+#include "maskle/maskle_asset.h"
 #include "maskle/mesh.h"
 
 namespace maskle {
@@ -22,23 +22,23 @@ struct MarkerSearchOptions {
   float max_rotation_degrees = 20.0f;
   // The face is refused (Error(fit)) when the rigid fit of the mask is worse than these (face-size
   // units S = mouth centre to eye centre; set from the bench faces with a wide margin, see the doc).
-  float max_residual = 0.09f;       // rms point-to-plane distance of the matched mask samples / S
-  float max_unmatched = 0.25f;      // fraction of mask samples without a compatible face point
-  float min_confidence = 0.1f;       // any marker below: refused
-  bool refine = true;                // non-rigid registration after the rigid fit (off: rigid only)
+  float max_residual = 0.09f;   // rms point-to-plane distance of the matched mask samples / S
+  float max_unmatched = 0.25f;  // fraction of mask samples without a compatible face point
+  float min_confidence = 0.1f;  // any marker below: refused
+  bool refine = true;           // non-rigid registration after the rigid fit (off: rigid only)
 };
 
 struct MarkerSearch {
-  MarkerIndices markers{};                   // vertex indices of the input (unwelded) face
-  MarkerPoints points{};                     // their positions
+  MarkerIndices markers{};                       // vertex indices of the input (unwelded) face
+  MarkerPoints points{};                         // their positions
   std::array<float, marker_count> confidence{};  // 0..1 per marker
-  float residual = 0.0f;                     // rms point-to-plane distance / S of the rigid fit
-  float unmatched = 0.0f;                    // fraction of mask samples unmatched in the rigid fit
-  float scale = 1.0f;                        // mask -> face: x = scale * orientation * p + translation
-  glm::mat3 orientation{1.0f};               // the face's frame: columns left, up, front (world)
+  float residual = 0.0f;                         // rms point-to-plane distance / S of the rigid fit
+  float unmatched = 0.0f;                        // fraction of mask samples unmatched in the rigid fit
+  float scale = 1.0f;                            // mask -> face: x = scale * orientation * p + translation
+  glm::mat3 orientation{1.0f};                   // the face's frame: columns left, up, front (world)
   glm::vec3 translation{0.0f};
-  float face_size = 0.0f;                    // S of the found markers (world units)
-  uint32_t hypotheses = 0;                   // rigid-fit starts tried
+  float face_size = 0.0f;   // S of the found markers (world units)
+  uint32_t hypotheses = 0;  // rigid-fit starts tried
   double seconds = 0.0;
   std::vector<std::pair<std::string, double>> counts;  // stage statistics, in order (for -v / --report)
   std::vector<std::string> warnings;

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "maskle/envelope.h"
-#include "maskle/maskle_asset.h"
 #include "maskle/markers.h"
+#include "maskle/maskle_asset.h"
 #include "maskle/mesh.h"
 #include "maskle/placement.h"
 #include "maskle/register.h"
@@ -65,14 +65,14 @@ using Progress = std::function<void(const std::string& stage, double fraction)>;
 // Times one stage and reports it: reports progress 0 when made and 1 when it ends, and appends
 // its StageReport (the time from construction, the counts in the order given) to `out` then.
 class StageTimer {
-public:
+ public:
   StageTimer(std::vector<StageReport>& out, const Progress& progress, const std::string& name);
   ~StageTimer();
   StageTimer(const StageTimer&) = delete;
   StageTimer& operator=(const StageTimer&) = delete;
   void count(const std::string& name, double value);
 
-private:
+ private:
   std::vector<StageReport>& out_;
   const Progress& progress_;
   StageReport report_;
@@ -80,13 +80,13 @@ private:
 };
 
 struct FitResult {
-  FaceRig rig;                              // joints + finished skin weights, ready to write
-  std::vector<float> dense_weights;         // #V x #J (face vertices, unwelded order); empty when
-                                            // FitOptions::keep_dense_weights is off
-  std::vector<glm::vec3> fitted_mask;       // the mask's fitted vertices, world space
+  FaceRig rig;                         // joints + finished skin weights, ready to write
+  std::vector<float> dense_weights;    // #V x #J (face vertices, unwelded order); empty when
+                                       // FitOptions::keep_dense_weights is off
+  std::vector<glm::vec3> fitted_mask;  // the mask's fitted vertices, world space
   Placement placement;
   std::vector<StageReport> stages;
-  std::vector<std::string> warnings;        // e.g. "shrinking stopped at the iteration bound"
+  std::vector<std::string> warnings;  // e.g. "shrinking stopped at the iteration bound"
 };
 
 // Runs the pipeline on the face mesh `face` (world-space positions and triangles; its normals are

@@ -17,7 +17,7 @@
 namespace maskle {
 
 struct FaceLoadOptions {
-  std::string mesh_name;  // pick the mesh with this name (its first node in scene order)
+  std::string mesh_name;       // pick the mesh with this name (its first node in scene order)
   std::string node_name = {};  // or the node with this name (not both); both empty: the largest triangle mesh
 };
 
@@ -25,20 +25,20 @@ struct FaceLoadOptions {
 // concatenated, in primitive order), plus the opaque document it came from.
 struct FaceScene {
   std::string path;
-  TriMesh mesh;                        // world space; normals from the file or computed (see below)
-  bool normals_from_file = false;      // false: computed as area-weighted smooth normals
-  int node = -1;                       // glTF node index of the face
-  int mesh_index = -1;                 // glTF mesh index of the face
+  TriMesh mesh;                    // world space; normals from the file or computed (see below)
+  bool normals_from_file = false;  // false: computed as area-weighted smooth normals
+  int node = -1;                   // glTF node index of the face
+  int mesh_index = -1;             // glTF mesh index of the face
   std::string mesh_name;
-  glm::mat4 world{1.0f};               // world matrix of the face node
+  glm::mat4 world{1.0f};                           // world matrix of the face node
   std::vector<uint32_t> primitive_vertex_offsets;  // #primitives + 1, into mesh.positions
-  std::vector<std::string> warnings;   // e.g. "several triangle meshes; picked 'face'"
+  std::vector<std::string> warnings;               // e.g. "several triangle meshes; picked 'face'"
   // A face that already has a skin (a character rigged for the body): its skin index, -1 when
   // none, and the names of its joints. The geometry is then the skin's rest pose.
   int skin = -1;
   std::vector<std::string> skin_joint_names;
 
-  struct Document;                     // the tinygltf model, opaque here
+  struct Document;  // the tinygltf model, opaque here
   std::shared_ptr<Document> document;
 };
 
@@ -73,8 +73,8 @@ struct RigWriteOptions {
   std::vector<std::pair<std::string, std::string>> bind;
 };
 struct RigWriteReport {
-  std::string parent_joint;         // the joint the facial joints went under (existing skin only)
-  size_t dropped_influences = 0;    // facial influences dropped for want of a slot
+  std::string parent_joint;       // the joint the facial joints went under (existing skin only)
+  size_t dropped_influences = 0;  // facial influences dropped for want of a slot
   std::vector<std::string> warnings;
 };
 // The checks of `options` that need only the names (done again by write_rigged_face): lets the

@@ -17,22 +17,22 @@ namespace maskle {
 // (e1 = unit edge v0->v1, e3 = unit normal, e2 = e3 x e1), the offset in units of the mask's face
 // size (FaceFrame::size of its landmarks), so it scales with the fit.
 struct JointAnchor {
-  uint32_t triangle = 0;            // index into Maskle::triangles
-  glm::vec3 barycentric{1, 0, 0};   // weights of the triangle's three corners
-  glm::vec3 offset{0.0f};           // (e1, e2, e3) components / size
+  uint32_t triangle = 0;           // index into Maskle::triangles
+  glm::vec3 barycentric{1, 0, 0};  // weights of the triangle's three corners
+  glm::vec3 offset{0.0f};          // (e1, e2, e3) components / size
 };
 
 struct Maskle {
   std::string name;
-  std::vector<glm::vec3> positions;              // #V, the mask's own frame (face looks +Z, left +X, up +Y)
-  std::vector<std::vector<uint32_t>> faces;      // #P polygons (3 or 4 corners), counter-clockwise
-  std::vector<glm::uvec3> triangles;             // faces split into triangles (quad a,b,c,d -> abc, acd)
-  std::vector<std::string> joint_names;          // #J, joint 0 is the root ("rest" of the face)
-  std::vector<int> joint_parents;                // #J, -1 for the root
-  std::vector<float> weights;                    // #V x #J row-major, rows non-negative, sum 1
-  MarkerIndices landmarks{};                     // the ten landmark vertices, in Marker order
-  std::vector<uint32_t> tongue;                  // tongue vertices: the part aimed into the mouth slit
-  std::vector<JointAnchor> anchors;              // #J
+  std::vector<glm::vec3> positions;          // #V, the mask's own frame (face looks +Z, left +X, up +Y)
+  std::vector<std::vector<uint32_t>> faces;  // #P polygons (3 or 4 corners), counter-clockwise
+  std::vector<glm::uvec3> triangles;         // faces split into triangles (quad a,b,c,d -> abc, acd)
+  std::vector<std::string> joint_names;      // #J, joint 0 is the root ("rest" of the face)
+  std::vector<int> joint_parents;            // #J, -1 for the root
+  std::vector<float> weights;                // #V x #J row-major, rows non-negative, sum 1
+  MarkerIndices landmarks{};                 // the ten landmark vertices, in Marker order
+  std::vector<uint32_t> tongue;              // tongue vertices: the part aimed into the mouth slit
+  std::vector<JointAnchor> anchors;          // #J
 
   uint32_t vertex_count() const { return static_cast<uint32_t>(positions.size()); }
   uint32_t joint_count() const { return static_cast<uint32_t>(joint_names.size()); }

@@ -5,8 +5,8 @@
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
-#include "maskle/maskle_asset.h"
 #include "maskle/markers.h"
+#include "maskle/maskle_asset.h"
 
 namespace maskle {
 

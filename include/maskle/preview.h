@@ -1,4 +1,4 @@
-// Preview contact sheets (issue 7): a CPU ray-cast renderer (Embree through RayCaster, one primary
+// Preview contact sheets: a CPU ray-cast renderer (Embree through RayCaster, one primary
 // ray per pixel, orthographic camera, Lambert + ambient) that shows a rigged face shaded, one weight
 // heatmap per facial bone, the fitted Maskle drawn over the face, posed expressions (linear blend
 // skinning of the re-created bones) and, with a gold rig, gold vs result heatmaps, a per-vertex error
@@ -25,8 +25,8 @@ struct Image {
   std::vector<uint8_t> rgb;  // width * height * 3
   Image() = default;
   Image(int w, int h, glm::u8vec3 fill = glm::u8vec3(0));
-  glm::u8vec3 at(int x, int y) const;        // x in [0, width), y in [0, height)
-  void set(int x, int y, glm::u8vec3 c);     // ignored outside the image
+  glm::u8vec3 at(int x, int y) const;     // x in [0, width), y in [0, height)
+  void set(int x, int y, glm::u8vec3 c);  // ignored outside the image
 };
 
 enum class Colormap { viridis, magma };
@@ -36,7 +36,7 @@ glm::u8vec3 colormap(float t, Colormap map);
 
 enum class PreviewView { front, three_quarter };  // three-quarter: turned 35 degrees toward the character's left
 enum class Expression { rest, jaw_open, lip_corners_up, brows_raised, lips_apart };
-const char* expression_label(Expression e);      // "jaw open", ...
+const char* expression_label(Expression e);  // "jaw open", ...
 
 // What the camera frames and how the face is oriented. The box is the bounding box of the vertices
 // whose facial weight (the seven bones' sum) exceeds 0.25 (0.01 when fewer than 10 do; the whole
@@ -109,7 +109,7 @@ SkinnedMesh skinned_from_fit(const FaceScene& face, const FitResult& fit);
 
 // `maskle fit --preview DIR`: creates DIR if needed and writes DIR/preview.png of the fit with the
 // fitted Maskle drawn over the face. Returns the path written. Error(output, DIR, ...) on failure.
-std::string write_fit_preview(const FaceScene& face, const FitResult& fit, const Maskle& maskle,
-                              const std::string& dir, PreviewOptions options = {});
+std::string write_fit_preview(const FaceScene& face, const FitResult& fit, const Maskle& maskle, const std::string& dir,
+                              PreviewOptions options = {});
 
 }  // namespace maskle

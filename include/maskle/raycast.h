@@ -11,13 +11,13 @@ namespace maskle {
 
 struct RayHit {
   bool hit = false;
-  uint32_t triangle = 0;   // index into the triangles the caster was built from
-  float t = 0.0f;          // distance along the (unit) direction
+  uint32_t triangle = 0;        // index into the triangles the caster was built from
+  float t = 0.0f;               // distance along the (unit) direction
   glm::vec3 barycentric{0.0f};  // weights of the triangle's corners 0, 1, 2
 };
 
 class RayCaster {
-public:
+ public:
   // positions/triangles are copied; triangles may be empty (every query misses).
   RayCaster(const std::vector<glm::vec3>& positions, const std::vector<glm::uvec3>& triangles);
   ~RayCaster();
@@ -32,7 +32,7 @@ public:
   // -direction within max_distance; t is signed (negative = behind). Thread-safe.
   RayHit intersect_both(const glm::vec3& origin, const glm::vec3& direction, float max_distance) const;
 
-private:
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

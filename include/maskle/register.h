@@ -7,8 +7,8 @@
 
 #include <glm/vec3.hpp>
 
-#include "maskle/maskle_asset.h"
 #include "maskle/markers.h"
+#include "maskle/maskle_asset.h"
 #include "maskle/mesh.h"
 
 namespace maskle {
@@ -16,12 +16,12 @@ namespace maskle {
 class TriangleTree;
 
 struct RegisterOptions {
-  int iterations = 30;            // closest-point / smooth-displacement rounds
-  float stiffness = 1e5f;         // bi-Laplacian regularisation of the displacement field, first round
-  float stiffness_decay = 0.7f;   // multiplied each round: stiff (nearly affine) first, then follow the face
-  float max_distance = 0.15f;     // closest points farther than this (face-size units) are ignored
-  float min_normal_dot = 0.5f;    // closest points whose normal disagrees more are ignored
-  float marker_weight = 100.0f;   // weight of the landmark = marker constraints
+  int iterations = 30;           // closest-point / smooth-displacement rounds
+  float stiffness = 1e5f;        // bi-Laplacian regularisation of the displacement field, first round
+  float stiffness_decay = 0.7f;  // multiplied each round: stiff (nearly affine) first, then follow the face
+  float max_distance = 0.15f;    // closest points farther than this (face-size units) are ignored
+  float min_normal_dot = 0.5f;   // closest points whose normal disagrees more are ignored
+  float marker_weight = 100.0f;  // weight of the landmark = marker constraints
   // Feature-aware matching: > 0 matches each mask vertex to the face vertex (among its
   // `neighbours` nearest) minimising |x - q|^2 + (normal_weight * S)^2 |n_x - n_q|^2, so creases
   // (lip borders, nose wings, the chin fold) meet their like; 0 = plain closest surface point.
@@ -49,8 +49,8 @@ bool uses_face_tree(const RegisterOptions& options);
 
 // positions: the placed mask (in/out), in world space. face: the welded face mesh with normals.
 // face_tree: the face's triangles; may be null when !uses_face_tree(options).
-RegisterStats register_maskle(std::vector<glm::vec3>& positions, const Maskle& maskle,
-                              const MarkerPoints& face_markers, const TriMesh& face,
-                              const TriangleTree* face_tree, float size, const RegisterOptions& options = {});
+RegisterStats register_maskle(std::vector<glm::vec3>& positions, const Maskle& maskle, const MarkerPoints& face_markers,
+                              const TriMesh& face, const TriangleTree* face_tree, float size,
+                              const RegisterOptions& options = {});
 
 }  // namespace maskle

@@ -15,8 +15,8 @@ namespace maskle {
 
 // The rig to add to the face.
 struct FaceRig {
-  std::vector<std::string> joint_names;  // #J, joint 0 the root
-  std::vector<int> joint_parents;        // #J, -1 for the root
+  std::vector<std::string> joint_names;    // #J, joint 0 the root
+  std::vector<int> joint_parents;          // #J, -1 for the root
   std::vector<glm::vec3> joint_positions;  // #J world space
   // Per face vertex (#V of FaceScene::mesh), up to four influences heaviest first, exact float sums
   // of 1, unused slots joint 0 weight 0 (see skin_weights.h).

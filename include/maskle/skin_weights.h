@@ -21,9 +21,9 @@ struct SkinLimitOptions {
   bool smooth_limit = false;
 };
 
-// dense: #V x joint_count. Keeps the heaviest max_influences (<= 4), renormalised, heaviest first, ties by joint index, unused
-// slots joint 0 weight 0, float sums of exactly 1 ((w0 + w1) + w2) + w3 == 1.0f.
-// Rows that are all zero become joint 0 weight 1.
+// dense: #V x joint_count. Keeps the heaviest max_influences (<= 4), renormalised, heaviest first, ties by joint index,
+// unused slots joint 0 weight 0, float sums of exactly 1 ((w0 + w1) + w2) + w3 == 1.0f. Rows that are all zero become
+// joint 0 weight 1.
 void limit_skin_weights(const std::vector<float>& dense, uint32_t joint_count, std::vector<glm::u16vec4>& joints,
                         std::vector<glm::vec4>& weights, const SkinLimitOptions& options = {});
 

@@ -12,7 +12,7 @@ struct SmoothOptions {
   // 0 = no smoothing, the default: the baked weights are already smooth and smoothing blurs the
   // lip borders. The paper method smooths twice.
   int iterations = 0;
-  float strength = 0.5f;   // move this fraction toward the neighbour average per iteration
+  float strength = 0.5f;  // move this fraction toward the neighbour average per iteration
 };
 
 // weights: #V x joint_count, in/out. Rows stay non-negative and sum to one; rows that are

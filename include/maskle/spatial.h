@@ -27,7 +27,7 @@ struct Ball {
 Ball bounding_ball(const std::vector<glm::vec3>& points, float scale = 1.0f, float margin = 0.0f);
 
 class TriangleTree {
-public:
+ public:
   // Every triangle of the mesh (zero-area ones are left out). positions/triangles are copied.
   TriangleTree(const std::vector<glm::vec3>& positions, const std::vector<glm::uvec3>& triangles);
   // Region-first tree: the triangles within `distance` of a point of `near` (the region, up to a
@@ -58,7 +58,7 @@ public:
   // Closest point of the mesh to p. Precondition: !empty().
   ClosestPoint closest(const glm::vec3& p) const;
 
-private:
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -69,7 +69,7 @@ namespace maskle {
 
 // k-nearest-neighbour queries over a static point set (CGAL's kd-tree). Thread-safe queries.
 class PointTree {
-public:
+ public:
   explicit PointTree(const std::vector<glm::vec3>& points);
   // Region-first: the points inside `region` are searched first; the others (their tree built on
   // first need) only when the k found are not provably the nearest (the ball through the k-th
@@ -83,7 +83,7 @@ public:
   // Indices of the (up to) k points nearest to p, nearest first.
   void nearest(const glm::vec3& p, uint32_t k, std::vector<uint32_t>& out) const;
 
-private:
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

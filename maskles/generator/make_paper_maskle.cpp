@@ -20,8 +20,8 @@
 
 #include "maskle/error.h"
 #include "maskle/gltf_io.h"
-#include "maskle/maskle_asset.h"
 #include "maskle/markers.h"
+#include "maskle/maskle_asset.h"
 
 namespace {
 
@@ -29,19 +29,19 @@ using maskle::Maskle;
 
 // Joint columns, in the order of the rig (joint 0 = root).
 enum Joint : int { rest = 0, upper_lip, lower_lip, corner_L, corner_R, brow_L, brow_R, jaw, joint_count };
-const std::array<const char*, joint_count> kJointNames = {
-    "rest", "upper_lip", "lower_lip", "mouth_corner_L", "mouth_corner_R", "brow_L", "brow_R", "jaw"};
+const std::array<const char*, joint_count> kJointNames = {"rest",           "upper_lip", "lower_lip", "mouth_corner_L",
+                                                          "mouth_corner_R", "brow_L",    "brow_R",    "jaw"};
 
 // The gold joint positions of the MakeHuman neutral face (metres), in joint order.
 const std::array<glm::vec3, joint_count> kJointPositions = {{
-    {0.0f, 0.6975f, 0.0161f},     // rest
-    {0.0f, 0.675f, 0.1563f},      // upper_lip
-    {0.0f, 0.6458f, 0.1503f},     // lower_lip
-    {0.03f, 0.6634f, 0.1408f},    // mouth_corner_L
-    {-0.03f, 0.6634f, 0.1408f},   // mouth_corner_R
-    {0.0337f, 0.7502f, 0.1423f},  // brow_L
-    {-0.0337f, 0.7502f, 0.1423f}, // brow_R
-    {0.0f, 0.6885f, 0.0641f},     // jaw
+    {0.0f, 0.6975f, 0.0161f},      // rest
+    {0.0f, 0.675f, 0.1563f},       // upper_lip
+    {0.0f, 0.6458f, 0.1503f},      // lower_lip
+    {0.03f, 0.6634f, 0.1408f},     // mouth_corner_L
+    {-0.03f, 0.6634f, 0.1408f},    // mouth_corner_R
+    {0.0337f, 0.7502f, 0.1423f},   // brow_L
+    {-0.0337f, 0.7502f, 0.1423f},  // brow_R
+    {0.0f, 0.6885f, 0.0641f},      // jaw
 }};
 
 // The plane of the mask, in front of the face (its nose tip is at z = 0.168).

@@ -53,9 +53,13 @@ void finish_manifest(Manifest& m, const std::string& base_dir, const std::functi
     BatchEntry& e = m.entries[k];
     for (std::string* p : {&e.face, &e.markers, &e.maskle, &e.output, &e.gold}) *p = resolve(base_dir, *p);
     auto n = names.emplace(e.name, k);
-    if (!n.second) throw input_error(m.path, where(k) + sep + "name", "'" + e.name + "' is also the name of " + where(n.first->second));
+    if (!n.second)
+      throw input_error(m.path, where(k) + sep + "name",
+                        "'" + e.name + "' is also the name of " + where(n.first->second));
     auto o = outputs.emplace(key(e.output), k);
-    if (!o.second) throw input_error(m.path, where(k) + sep + "output", "'" + e.output + "' is also the output of " + where(o.first->second));
+    if (!o.second)
+      throw input_error(m.path, where(k) + sep + "output",
+                        "'" + e.output + "' is also the output of " + where(o.first->second));
   }
   // Jobs run in any order: one character's output must not be another's input.
   for (size_t k = 0; k < m.entries.size(); ++k) {
@@ -91,8 +95,10 @@ std::vector<std::pair<size_t, std::vector<std::string>>> csv_rows(const std::str
   for (; i < text.size(); ++i) {
     char c = text[i];
     if (quoted) {
-      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"') cell += '"', ++i;
-      else if (c == '"') quoted = false;
+      if (c == '"' && i + 1 < text.size() && text[i + 1] == '"')
+        cell += '"', ++i;
+      else if (c == '"')
+        quoted = false;
       else {
         if (c == '\n') ++line;
         cell += c;
@@ -152,7 +158,8 @@ Manifest parse_manifest_json(const std::string& text, const std::string& file, c
         throw input_error(file, at + "." + f, c.contains(f) ? "empty" : "missing");
     m.entries.push_back(e);
   }
-  finish_manifest(m, base_dir, [](size_t k) { return "characters[" + std::to_string(k) + "]"; }, ".");
+  finish_manifest(
+      m, base_dir, [](size_t k) { return "characters[" + std::to_string(k) + "]"; }, ".");
   return m;
 }
 
@@ -178,7 +185,8 @@ Manifest parse_manifest_csv(const std::string& text, const std::string& file, co
     const std::string at = "line " + std::to_string(rows[r].first);
     const std::vector<std::string>& cells = rows[r].second;
     if (cells.size() != columns.size())
-      throw input_error(file, at, std::to_string(cells.size()) + " cells, the header has " + std::to_string(columns.size()));
+      throw input_error(file, at,
+                        std::to_string(cells.size()) + " cells, the header has " + std::to_string(columns.size()));
     BatchEntry e;
     for (size_t c = 0; c < cells.size(); ++c) *field_of(e, columns[c]) = cells[c];
     for (const char* f : kFields)
@@ -186,7 +194,8 @@ Manifest parse_manifest_csv(const std::string& text, const std::string& file, co
     m.entries.push_back(e);
     lines.push_back(rows[r].first);
   }
-  finish_manifest(m, base_dir, [&](size_t k) { return "line " + std::to_string(lines[k]); }, ": ");
+  finish_manifest(
+      m, base_dir, [&](size_t k) { return "line " + std::to_string(lines[k]); }, ": ");
   return m;
 }
 

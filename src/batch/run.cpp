@@ -104,7 +104,8 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
       const fs::path dir = fs::path(e.output).parent_path();
       std::error_code ec;
       if (!dir.empty() && !fs::is_directory(dir, ec) && !fs::create_directories(dir, ec) && ec)
-        throw Error(ExitCode::output, e.output, "", "cannot create the directory " + dir.string() + ": " + ec.message());
+        throw Error(ExitCode::output, e.output, "",
+                    "cannot create the directory " + dir.string() + ": " + ec.message());
       write_rigged_face(face, r.rig, e.output);
       item.stages.emplace_back("write", seconds_since(tw));
       item.status = BatchStatus::ok;
@@ -166,9 +167,11 @@ BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options) {
       if (!default_resolved) {
         default_resolved = true;
         try {
-          if (!options.default_maskle) throw input_error("", "maskle", "the entry names no Maskle and there is no default");
+          if (!options.default_maskle)
+            throw input_error("", "maskle", "the entry names no Maskle and there is no default");
           default_path = options.default_maskle();
-          if (default_path.empty()) throw input_error("", "maskle", "the entry names no Maskle and there is no default");
+          if (default_path.empty())
+            throw input_error("", "maskle", "the entry names no Maskle and there is no default");
         } catch (const Error& e) {
           default_error = e.message();
           default_code = int(e.code());

@@ -18,8 +18,11 @@ namespace {
 using json = nlohmann::ordered_json;
 
 json score_json(const BatchScore& s) {
-  return {{"case_mean", s.case_mean}, {"rest", s.rest}, {"max_abs_diff", s.max_abs_diff},
-          {"dominant_agreement", s.dominant_agreement}, {"scored_vertices", s.scored_vertices}};
+  return {{"case_mean", s.case_mean},
+          {"rest", s.rest},
+          {"max_abs_diff", s.max_abs_diff},
+          {"dominant_agreement", s.dominant_agreement},
+          {"scored_vertices", s.scored_vertices}};
 }
 
 }  // namespace
@@ -77,8 +80,8 @@ std::string summary_to_json(const BatchSummary& s) {
     c["warnings"] = i.warnings;
     chars.push_back(c);
   }
-  doc["totals"] = {{"characters", s.items.size()}, {"ok", counts[0]}, {"failed", counts[1]},
-                   {"skipped", counts[2]}, {"gate_exceeded", gated}, {"missing", s.missing.size()}};
+  doc["totals"] = {{"characters", s.items.size()}, {"ok", counts[0]},        {"failed", counts[1]},
+                   {"skipped", counts[2]},         {"gate_exceeded", gated}, {"missing", s.missing.size()}};
   doc["missing"] = s.missing;
   doc["exit_code"] = batch_exit_code(s);
   doc["wall_seconds"] = s.wall_seconds;
@@ -113,10 +116,14 @@ BatchSummary parse_summary(const std::string& text, const std::string& file) {
       i.index = get(c, "index", at).get<size_t>();
       i.entry.name = get(c, "name", at).get<std::string>();
       const std::string status = get(c, "status", at).get<std::string>();
-      if (status == "ok") i.status = BatchStatus::ok;
-      else if (status == "skipped") i.status = BatchStatus::skipped;
-      else if (status == "failed") i.status = BatchStatus::failed;
-      else throw input_error(file, field, "'" + status + "' is not ok, failed or skipped");
+      if (status == "ok")
+        i.status = BatchStatus::ok;
+      else if (status == "skipped")
+        i.status = BatchStatus::skipped;
+      else if (status == "failed")
+        i.status = BatchStatus::failed;
+      else
+        throw input_error(file, field, "'" + status + "' is not ok, failed or skipped");
       i.reason = get(c, "reason", at).get<std::string>();
       i.exit_code = get(c, "exit_code", at).get<int>();
       i.entry.face = get(c, "face", at).get<std::string>();
@@ -163,9 +170,10 @@ BatchSummary merge_summaries(const std::vector<BatchSummary>& summaries, const s
     const BatchSummary& s = summaries[f];
     const std::string file = name(f);
     if (s.manifest != m.manifest || s.manifest_entries != m.manifest_entries)
-      throw input_error(file, "manifest", "'" + s.manifest + "' (" + std::to_string(s.manifest_entries) +
-                                              " entries) is not the manifest of " + name(0) + " ('" + m.manifest +
-                                              "', " + std::to_string(m.manifest_entries) + " entries)");
+      throw input_error(file, "manifest",
+                        "'" + s.manifest + "' (" + std::to_string(s.manifest_entries) +
+                            " entries) is not the manifest of " + name(0) + " ('" + m.manifest + "', " +
+                            std::to_string(m.manifest_entries) + " entries)");
     if (s.method != m.method || s.max_mean != m.max_mean)
       throw input_error(file, s.method != m.method ? "method" : "max_mean",
                         "differs from " + name(0) + ": shards of one batch run with the same --method and --max-mean");
@@ -174,8 +182,9 @@ BatchSummary merge_summaries(const std::vector<BatchSummary>& summaries, const s
         throw input_error(file, "characters", "index " + std::to_string(i.index) + " is outside the manifest");
       auto o = owner.emplace(i.index, f);
       if (!o.second)
-        throw input_error(file, "characters", "entry " + std::to_string(i.index) + " ('" + i.entry.name +
-                                                  "') is also in " + name(o.first->second));
+        throw input_error(
+            file, "characters",
+            "entry " + std::to_string(i.index) + " ('" + i.entry.name + "') is also in " + name(o.first->second));
       m.items.push_back(i);
     }
     m.wall_seconds = std::max(m.wall_seconds, s.wall_seconds);

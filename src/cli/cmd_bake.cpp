@@ -30,9 +30,11 @@ int run_bake(const BakeArgs& a) {
   } else {
     FaceScene scene = load_face(a.gold);
     if (scene.mesh.positions.size() != gold.mesh.positions.size())
-      throw input_error(a.gold, "meshes", "the skinned mesh is not the largest triangle mesh; cannot bake onto a template");
+      throw input_error(a.gold, "meshes",
+                        "the skinned mesh is not the largest triangle mesh; cannot bake onto a template");
     Maskle templ = load_maskle(a.maskle);
-    m = bake_onto_template(gold, scene, markers, templ, fit_options_for(a.method == "paper" ? Method::paper : Method::maskle), a.gold);
+    m = bake_onto_template(gold, scene, markers, templ,
+                           fit_options_for(a.method == "paper" ? Method::paper : Method::maskle), a.gold);
     if (a.name != BakeOptions{}.name) m.name = a.name;
   }
   write_maskle(m, a.output);
@@ -50,8 +52,10 @@ Command add_bake(CLI::App& root) {
   c->add_option("--gold", args->gold, "Rigged face (.glb/.gltf) whose skin is the rig to carry")->required();
   c->add_option("-m,--markers", args->markers, "Markers JSON of that face")->required();
   c->add_option("--maskle", args->maskle, "Template Maskle to fit and bake onto; default: cut the mask from the face");
-  c->add_option("--method", args->method, "Fit method for the template: maskle or paper")->check(CLI::IsMember({"maskle", "paper"}));
-  c->add_option("--margin", args->margin, "Rings of neighbours around the weighted region (cut mode)")->check(CLI::Range(0, 20));
+  c->add_option("--method", args->method, "Fit method for the template: maskle or paper")
+      ->check(CLI::IsMember({"maskle", "paper"}));
+  c->add_option("--margin", args->margin, "Rings of neighbours around the weighted region (cut mode)")
+      ->check(CLI::Range(0, 20));
   c->add_option("--name", args->name, "Name of the baked Maskle");
   c->add_option("-o,--output", args->output, "Baked Maskle (.glb/.gltf)")->required();
   c->add_flag("-v,--verbose", args->verbose, "Print what was baked");

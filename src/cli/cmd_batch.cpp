@@ -91,7 +91,8 @@ int run_merge(const BatchArgs& a) {
   if (!a.manifest.empty())
     throw Error(ExitCode::usage, "", "--merge-summaries", "takes summaries, not a manifest ('" + a.manifest + "')");
   if (a.summary.empty()) throw Error(ExitCode::usage, "", "--summary", "--merge-summaries needs --summary OUT.json");
-  if (a.shard != "1/1" || a.jobs != 0 || a.skip_existing || a.max_mean >= 0.0 || !a.maskle.empty() || a.method != "maskle")
+  if (a.shard != "1/1" || a.jobs != 0 || a.skip_existing || a.max_mean >= 0.0 || !a.maskle.empty() ||
+      a.method != "maskle")
     throw Error(ExitCode::usage, "", "--merge-summaries",
                 "only takes --summary (the shards' --shard, -j, --skip-existing, --max-mean, --maskle and --method "
                 "are recorded in their summaries)");
@@ -123,7 +124,8 @@ int run_batch_command(const BatchArgs& a) {
     for (const BatchEntry& e : manifest.entries)
       for (const std::string* p : {&e.face, &e.markers, &e.maskle, &e.gold, &e.output})
         if (!p->empty() && same_file(a.summary, *p))
-          throw Error(ExitCode::usage, a.summary, "--summary", "the summary would overwrite a file of '" + e.name + "'");
+          throw Error(ExitCode::usage, a.summary, "--summary",
+                      "the summary would overwrite a file of '" + e.name + "'");
   }
 
   const bool tty = !a.quiet && isatty(fileno(stderr));
@@ -167,23 +169,34 @@ int run_batch_command(const BatchArgs& a) {
 Command add_batch(CLI::App& root) {
   auto args = std::make_shared<BatchArgs>();
   CLI::App* c = root.add_subcommand(
-      "batch", "Rig every character of a manifest in parallel jobs; summary JSON, CI gate, shards (docs/batch.md)\n"
-               "Exit codes: 0 all ok, 1 usage, 2 bad manifest, 4 cannot write the summary, 5 --max-mean exceeded, "
-               "6 a character failed");
-  c->add_option("manifest", args->manifest, "Manifest: .json {\"characters\": [...]} or .csv (docs/batch.md)")->group("Input");
-  c->add_option("--maskle", args->maskle, "Maskle for entries without one; default: the bundled maskles/default.glb")->group("Input");
-  c->add_option("--summary", args->summary, "Write every character's status, reason, stats and score as JSON")->group("Output");
+      "batch",
+      "Rig every character of a manifest in parallel jobs; summary JSON, CI gate, shards (docs/batch.md)\n"
+      "Exit codes: 0 all ok, 1 usage, 2 bad manifest, 4 cannot write the summary, 5 --max-mean exceeded, "
+      "6 a character failed");
+  c->add_option("manifest", args->manifest, "Manifest: .json {\"characters\": [...]} or .csv (docs/batch.md)")
+      ->group("Input");
+  c->add_option("--maskle", args->maskle, "Maskle for entries without one; default: the bundled maskles/default.glb")
+      ->group("Input");
+  c->add_option("--summary", args->summary, "Write every character's status, reason, stats and score as JSON")
+      ->group("Output");
   c->add_flag("-q,--quiet", args->quiet, "No progress on stderr (the table is still printed)")->group("Output");
   c->add_option("--method", args->method, "maskle (default) or paper, for every character")
-      ->check(CLI::IsMember({"maskle", "paper"}))->group("Algorithm");
+      ->check(CLI::IsMember({"maskle", "paper"}))
+      ->group("Algorithm");
   c->add_option("--max-mean", args->max_mean, "Exit 5 when any character's facial mean against its gold exceeds PCT")
-      ->check(CLI::Range(0.0, 100.0))->group("Gate");
+      ->check(CLI::Range(0.0, 100.0))
+      ->group("Gate");
   c->add_option("-j,--jobs", args->jobs, "Characters in parallel (default: all cores); results do not depend on it")
-      ->check(CLI::Range(0, 4096))->group("Performance");
-  c->add_flag("--skip-existing", args->skip_existing, "Skip characters whose output is newer than all its inputs")->group("Performance");
-  c->add_option("--shard", args->shard, "Run only slice i of N (default " + args->shard + "): entries with index % N == i - 1")->group("Farm");
+      ->check(CLI::Range(0, 4096))
+      ->group("Performance");
+  c->add_flag("--skip-existing", args->skip_existing, "Skip characters whose output is newer than all its inputs")
+      ->group("Performance");
+  c->add_option("--shard", args->shard,
+                "Run only slice i of N (default " + args->shard + "): entries with index % N == i - 1")
+      ->group("Farm");
   c->add_option("--merge-summaries", args->merge, "Merge shard summaries into --summary instead of running")
-      ->expected(1, -1)->group("Farm");
+      ->expected(1, -1)
+      ->group("Farm");
   return {c, [args]() { return run_batch_command(*args); }};
 }
 

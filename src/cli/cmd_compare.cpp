@@ -1,7 +1,6 @@
 // maskle compare: a result's weights against a gold-standard rig (the paper's Table 1 measure).
 #include <cstdio>
 
-
 #include "cli.h"
 #include "maskle/compare.h"
 #include "maskle/error.h"
@@ -56,7 +55,8 @@ int run_compare(const CompareArgs& a) {
   if (!r.missing_joints.empty()) {
     std::string list;
     for (const std::string& m : r.missing_joints) list += (list.empty() ? "" : ", ") + m;
-    std::fprintf(stderr, "maskle: error: %s: skins: no joint named %s (scored as zero weight)\n", a.result.c_str(), list.c_str());
+    std::fprintf(stderr, "maskle: error: %s: skins: no joint named %s (scored as zero weight)\n", a.result.c_str(),
+                 list.c_str());
     return int(ExitCode::input);
   }
   if (a.max_mean >= 0.0 && r.mean_percent > a.max_mean) {
@@ -71,12 +71,14 @@ int run_compare(const CompareArgs& a) {
 
 Command add_compare(CLI::App& root) {
   auto args = std::make_shared<CompareArgs>();
-  CLI::App* c = root.add_subcommand("compare", "Score a rigged face against a gold-standard rig (mean weight error per bone)");
+  CLI::App* c =
+      root.add_subcommand("compare", "Score a rigged face against a gold-standard rig (mean weight error per bone)");
   c->add_option("--gold", args->gold, "Gold-standard rigged face (.glb/.gltf)")->required();
   c->add_option("--result", args->result, "Rigged result to score (same vertices, same order)")->required();
   c->add_option("--gold-weights", args->gold_weights,
-                 "Untruncated gold weights (#V x 8 float32); default: gold_weights.f32 beside the gold file if present");
-  c->add_option("--max-mean", args->max_mean, "Fail with exit code 5 when the facial mean exceeds PCT")->check(CLI::Range(0.0, 100.0));
+                "Untruncated gold weights (#V x 8 float32); default: gold_weights.f32 beside the gold file if present");
+  c->add_option("--max-mean", args->max_mean, "Fail with exit code 5 when the facial mean exceeds PCT")
+      ->check(CLI::Range(0.0, 100.0));
   c->add_flag("--json", args->json, "Print the scores as JSON");
   return {c, [args]() { return run_compare(*args); }};
 }

@@ -14,7 +14,8 @@ namespace maskle::cli {
 namespace {
 
 struct FitArgs {
-  std::string input, markers, output, maskle, mesh, node, parent_joint, report, preview, method = "maskle", transfer = "rays";
+  std::string input, markers, output, maskle, mesh, node, parent_joint, report, preview, method = "maskle",
+                                                                                         transfer = "rays";
   std::vector<std::string> bind;  // MESH=JOINT
   int smooth = -1;
   int max_iterations = -1;
@@ -189,39 +190,77 @@ Command add_fit(CLI::App& root) {
   auto args = std::make_shared<FitArgs>();
   const FitOptions d = fit_options_for(Method::maskle), paper = fit_options_for(Method::paper);
   const auto dflt = [](double v) { return " (default " + number_text(v) + ")"; };
-  CLI::App* c = root.add_subcommand("fit", "Rig a face: place, shrink and fit the Maskle, transfer its weights, write a skinned glTF");
+  CLI::App* c = root.add_subcommand(
+      "fit", "Rig a face: place, shrink and fit the Maskle, transfer its weights, write a skinned glTF");
   c->add_option("-i,--input", args->input, "Face to rig (.glb or .gltf)")->required()->group("Input");
-  c->add_option("-m,--markers", args->markers, "Markers JSON: ten vertex indices (docs/formats.md)")->required()->group("Input");
-  c->add_option("--maskle", args->maskle, "Maskle (.glb/.gltf); default: the bundled maskles/default.glb")->group("Input");
-  CLI::Option* mesh = c->add_option("--mesh", args->mesh, "Name of the face mesh; default: the largest triangle mesh")->group("Input");
+  c->add_option("-m,--markers", args->markers, "Markers JSON: ten vertex indices (docs/formats.md)")
+      ->required()
+      ->group("Input");
+  c->add_option("--maskle", args->maskle, "Maskle (.glb/.gltf); default: the bundled maskles/default.glb")
+      ->group("Input");
+  CLI::Option* mesh =
+      c->add_option("--mesh", args->mesh, "Name of the face mesh; default: the largest triangle mesh")->group("Input");
   c->add_option("--node", args->node, "Name of the face's node (instead of --mesh)")->excludes(mesh)->group("Input");
   c->add_option("--parent-joint", args->parent_joint,
                 "Face with a skin: the joint the facial joints go under; default: the joint that dominates the face")
       ->group("Input");
-  c->add_option("--bind", args->bind, "MESH=JOINT: bind a separate mesh (eyeball, teeth) rigidly to a joint; repeatable")
+  c->add_option("--bind", args->bind,
+                "MESH=JOINT: bind a separate mesh (eyeball, teeth) rigidly to a joint; repeatable")
       ->group("Input");
-  c->add_option("-o,--output", args->output, "Rigged face (.glb, or .gltf with a .bin beside it)")->required()->group("Output");
-  c->add_option("--report", args->report, "Write the settings, placement and per-stage counts and times as JSON")->group("Output");
-  c->add_option("--preview", args->preview, "Write DIR/preview.png: a contact sheet of the rig with the fitted Maskle (docs/preview.md)")->group("Output");
+  c->add_option("-o,--output", args->output, "Rigged face (.glb, or .gltf with a .bin beside it)")
+      ->required()
+      ->group("Output");
+  c->add_option("--report", args->report, "Write the settings, placement and per-stage counts and times as JSON")
+      ->group("Output");
+  c->add_option("--preview", args->preview,
+                "Write DIR/preview.png: a contact sheet of the rig with the fitted Maskle (docs/preview.md)")
+      ->group("Output");
   c->add_flag("-v,--verbose", args->verbose, "Print the resolved settings and one line per stage")->group("Output");
   c->add_flag("-q,--quiet", args->quiet, "No progress line")->group("Output");
-  c->add_option("--method", args->method, "maskle (default: registration + robust transfer) or paper (the paper exactly)")
-      ->check(CLI::IsMember({"maskle", "paper"}))->group("Algorithm");
+  c->add_option("--method", args->method,
+                "maskle (default: registration + robust transfer) or paper (the paper exactly)")
+      ->check(CLI::IsMember({"maskle", "paper"}))
+      ->group("Algorithm");
   c->add_option("--transfer", args->transfer, "rays (Maskle weight transfer) or envelope (the baseline)")
-      ->check(CLI::IsMember({"rays", "envelope"}))->group("Algorithm");
-  c->add_option("--smooth", args->smooth, "Weight smoothing iterations (default: " + number_text(d.smooth.iterations) +
-                                          ", paper: " + number_text(paper.smooth.iterations) + ")")
-      ->check(CLI::Range(0, 1000))->group("Algorithm");
-  c->add_option("--max-iterations", args->max_iterations, "Bound of the shrinking iterations" + dflt(d.shrink.max_iterations))
-      ->check(CLI::Range(0, 1000000))->group("Algorithm");
-  c->add_option("--reg-iterations", args->reg_iterations, "Registration rounds" + dflt(d.registration.iterations))->check(CLI::Range(0, 1000))->group("Algorithm");
-  c->add_option("--reg-stiffness", args->reg_stiffness, "Registration stiffness of the first round" + dflt(d.registration.stiffness))->check(CLI::Range(0.0, 1e9))->group("Algorithm");
-  c->add_option("--reg-decay", args->reg_decay, "Registration stiffness factor per round" + dflt(d.registration.stiffness_decay))->check(CLI::Range(0.0, 1.0))->group("Algorithm");
-  c->add_option("--reg-normal", args->reg_normal, "Registration: minimum normal agreement of a match" + dflt(d.registration.min_normal_dot))->check(CLI::Range(-1.0, 1.0))->group("Algorithm");
-  c->add_option("--reg-feature", args->reg_feature, "Registration: weight of normals in matching, face-size units (default " + number_text(d.registration.normal_weight) + "; 0 = closest point)")->check(CLI::Range(0.0, 100.0))->group("Algorithm");
-  c->add_option("--reg-feature-rounds", args->reg_feature_rounds, "Registration: rounds using feature-aware matching before closest point" + dflt(d.registration.feature_rounds))->check(CLI::Range(0, 1000))->group("Algorithm");
+      ->check(CLI::IsMember({"rays", "envelope"}))
+      ->group("Algorithm");
+  c->add_option("--smooth", args->smooth,
+                "Weight smoothing iterations (default: " + number_text(d.smooth.iterations) +
+                    ", paper: " + number_text(paper.smooth.iterations) + ")")
+      ->check(CLI::Range(0, 1000))
+      ->group("Algorithm");
+  c->add_option("--max-iterations", args->max_iterations,
+                "Bound of the shrinking iterations" + dflt(d.shrink.max_iterations))
+      ->check(CLI::Range(0, 1000000))
+      ->group("Algorithm");
+  c->add_option("--reg-iterations", args->reg_iterations, "Registration rounds" + dflt(d.registration.iterations))
+      ->check(CLI::Range(0, 1000))
+      ->group("Algorithm");
+  c->add_option("--reg-stiffness", args->reg_stiffness,
+                "Registration stiffness of the first round" + dflt(d.registration.stiffness))
+      ->check(CLI::Range(0.0, 1e9))
+      ->group("Algorithm");
+  c->add_option("--reg-decay", args->reg_decay,
+                "Registration stiffness factor per round" + dflt(d.registration.stiffness_decay))
+      ->check(CLI::Range(0.0, 1.0))
+      ->group("Algorithm");
+  c->add_option("--reg-normal", args->reg_normal,
+                "Registration: minimum normal agreement of a match" + dflt(d.registration.min_normal_dot))
+      ->check(CLI::Range(-1.0, 1.0))
+      ->group("Algorithm");
+  c->add_option("--reg-feature", args->reg_feature,
+                "Registration: weight of normals in matching, face-size units (default " +
+                    number_text(d.registration.normal_weight) + "; 0 = closest point)")
+      ->check(CLI::Range(0.0, 100.0))
+      ->group("Algorithm");
+  c->add_option(
+       "--reg-feature-rounds", args->reg_feature_rounds,
+       "Registration: rounds using feature-aware matching before closest point" + dflt(d.registration.feature_rounds))
+      ->check(CLI::Range(0, 1000))
+      ->group("Algorithm");
   c->add_option("-j,--threads", args->threads, "Worker threads (default: all cores); results do not depend on it")
-      ->check(CLI::Range(0, 4096))->group("Performance");
+      ->check(CLI::Range(0, 4096))
+      ->group("Performance");
   return {c, [args]() { return run_fit(*args); }};
 }
 

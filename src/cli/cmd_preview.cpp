@@ -2,7 +2,6 @@
 // comparison and the weight profile), rendered on the CPU and written as PNG.
 #include <cstdio>
 
-
 #include "cli.h"
 #include "maskle/compare.h"
 #include "maskle/error.h"
@@ -79,9 +78,13 @@ int run_preview(const PreviewArgs& a) {
 Command add_preview(CLI::App& root) {
   auto args = std::make_shared<PreviewArgs>();
   CLI::App* c = root.add_subcommand(
-      "preview", "Render a contact sheet of a rigged face: shaded, weight heatmaps, expressions; with --gold the comparison");
-  c->add_option("-i,--input", args->input, "Rigged face (.glb/.gltf), e.g. the output of maskle fit")->required()->group("Input");
-  c->add_option("--gold", args->gold, "Gold-standard rig of the same face: side-by-side heatmaps, error map, weight profile")
+      "preview",
+      "Render a contact sheet of a rigged face: shaded, weight heatmaps, expressions; with --gold the comparison");
+  c->add_option("-i,--input", args->input, "Rigged face (.glb/.gltf), e.g. the output of maskle fit")
+      ->required()
+      ->group("Input");
+  c->add_option("--gold", args->gold,
+                "Gold-standard rig of the same face: side-by-side heatmaps, error map, weight profile")
       ->group("Input");
   c->add_option("--gold-weights", args->gold_weights,
                 "Untruncated gold weights (#V x 8 float32); default: gold_weights.f32 beside the gold file if present")
@@ -89,13 +92,20 @@ Command add_preview(CLI::App& root) {
   c->add_option("-o,--output", args->output, "The contact sheet (PNG)")->required()->group("Output");
   c->add_flag("-v,--verbose", args->verbose, "Print the inputs, the settings and one line per stage")->group("Output");
   c->add_flag("-q,--quiet", args->quiet, "No progress line")->group("Output");
-  c->add_option("--tile", args->tile, "Size of one view in pixels, its label included (default " + std::to_string(args->tile) + ")")
-      ->check(CLI::Range(64, 1024))->group("Sheet");
-  c->add_option("--columns", args->columns, "Views per row (default " + std::to_string(args->columns) + ")")->check(CLI::Range(2, 8))->group("Sheet");
-  c->add_option("--profile-bone", args->profile_bone, "Bone of the weight profile with --gold (default " + args->profile_bone + ")")
-      ->check(CLI::IsMember(facial_bone_names()))->group("Sheet");
+  c->add_option("--tile", args->tile,
+                "Size of one view in pixels, its label included (default " + std::to_string(args->tile) + ")")
+      ->check(CLI::Range(64, 1024))
+      ->group("Sheet");
+  c->add_option("--columns", args->columns, "Views per row (default " + std::to_string(args->columns) + ")")
+      ->check(CLI::Range(2, 8))
+      ->group("Sheet");
+  c->add_option("--profile-bone", args->profile_bone,
+                "Bone of the weight profile with --gold (default " + args->profile_bone + ")")
+      ->check(CLI::IsMember(facial_bone_names()))
+      ->group("Sheet");
   c->add_option("-j,--threads", args->threads, "Worker threads (default: all cores); the image does not depend on it")
-      ->check(CLI::Range(0, 4096))->group("Performance");
+      ->check(CLI::Range(0, 4096))
+      ->group("Performance");
   return {c, [args]() { return run_preview(*args); }};
 }
 

@@ -31,8 +31,9 @@ std::string default_maskle_path(const std::string& file) {
 #endif
   for (const std::string& c : candidates)
     if (exists(c)) return c;
-  throw input_error(file, "", "the bundled Maskle was not found (looked in $MASKLE_MASKLES, next to the binary, "
-                              "../share/maskle/maskles); pass --maskle FILE");
+  throw input_error(file, "",
+                    "the bundled Maskle was not found (looked in $MASKLE_MASKLES, next to the binary, "
+                    "../share/maskle/maskles); pass --maskle FILE");
 }
 
 Progress terminal_progress(bool enabled) {
@@ -93,8 +94,10 @@ void write_json(const std::string& path, const nlohmann::ordered_json& doc) {
 int main(int argc, char** argv) {
   using namespace maskle;
   cli::program_path = argc > 0 ? argv[0] : "maskle";
-  CLI::App app{"maskle " MASKLE_VERSION ": automatic facial rigging with the Maskle (Evans et al. 2009)\n"
-               "Exit codes: 0 ok, 1 usage, 2 bad input, 3 could not fit, 4 cannot write output, 5 score gate exceeded, 6 a batch character failed"};
+  CLI::App app{"maskle " MASKLE_VERSION
+               ": automatic facial rigging with the Maskle (Evans et al. 2009)\n"
+               "Exit codes: 0 ok, 1 usage, 2 bad input, 3 could not fit, 4 cannot write output, 5 score gate exceeded, "
+               "6 a batch character failed"};
   app.require_subcommand(1);
   app.set_version_flag("--version", MASKLE_VERSION);
   std::vector<cli::Command> commands = {cli::add_fit(app), cli::add_compare(app), cli::add_bake(app),

@@ -13,12 +13,36 @@ namespace gltf {
 // One component, normalized integers decoded as in 3.11 (signed: max(c / MAX, -1)).
 double decode_component(const unsigned char* p, int type, bool normalized) {
   switch (type) {
-    case TINYGLTF_COMPONENT_TYPE_BYTE: { int8_t v; std::memcpy(&v, p, 1); return normalized ? std::max(v / 127.0, -1.0) : v; }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: { uint8_t v; std::memcpy(&v, p, 1); return normalized ? v / 255.0 : v; }
-    case TINYGLTF_COMPONENT_TYPE_SHORT: { int16_t v; std::memcpy(&v, p, 2); return normalized ? std::max(v / 32767.0, -1.0) : v; }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { uint16_t v; std::memcpy(&v, p, 2); return normalized ? v / 65535.0 : v; }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: { uint32_t v; std::memcpy(&v, p, 4); return v; }
-    default: { float v; std::memcpy(&v, p, 4); return v; }  // FLOAT
+    case TINYGLTF_COMPONENT_TYPE_BYTE: {
+      int8_t v;
+      std::memcpy(&v, p, 1);
+      return normalized ? std::max(v / 127.0, -1.0) : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: {
+      uint8_t v;
+      std::memcpy(&v, p, 1);
+      return normalized ? v / 255.0 : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_SHORT: {
+      int16_t v;
+      std::memcpy(&v, p, 2);
+      return normalized ? std::max(v / 32767.0, -1.0) : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+      uint16_t v;
+      std::memcpy(&v, p, 2);
+      return normalized ? v / 65535.0 : v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+      uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    default: {
+      float v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }  // FLOAT
   }
 }
 
@@ -64,24 +88,30 @@ AccessorValues read_accessor(const Model& m, int index, std::initializer_list<in
   // values, far above any face.
   if (a.bufferView >= 0 && size_t(a.bufferView) < m.bufferViews.size() &&
       out.count > m.bufferViews[size_t(a.bufferView)].byteLength)
-    throw input_error(file, field, "count " + std::to_string(out.count) + " does not fit in bufferView " + std::to_string(a.bufferView));
+    throw input_error(
+        file, field,
+        "count " + std::to_string(out.count) + " does not fit in bufferView " + std::to_string(a.bufferView));
   if (a.bufferView < 0 && out.count > (size_t(1) << 25) / size_t(out.components))
-    throw input_error(file, field, "count " + std::to_string(out.count) + " is too large for an accessor without a bufferView");
+    throw input_error(file, field,
+                      "count " + std::to_string(out.count) + " is too large for an accessor without a bufferView");
   if (a.sparse.isSparse && size_t(std::max(a.sparse.count, 0)) > out.count)
     throw input_error(file, field + ".sparse.count", "is larger than the accessor's count");
   out.values.assign(out.count * size_t(out.components), 0.0);
   auto decode_element = [&](const unsigned char* p, size_t i) {
     for (int c = 0; c < out.components; ++c)
-      out.values[i * size_t(out.components) + size_t(c)] = decode_component(p + size_t(c) * csize, a.componentType, a.normalized);
+      out.values[i * size_t(out.components) + size_t(c)] =
+          decode_component(p + size_t(c) * csize, a.componentType, a.normalized);
   };
   if (a.bufferView >= 0 && out.count > 0) {
     if (size_t(a.bufferView) >= m.bufferViews.size())
       throw input_error(file, field, "bufferView " + std::to_string(a.bufferView) + " does not exist");
     const size_t stride_field = m.bufferViews[size_t(a.bufferView)].byteStride;
     if (stride_field != 0 && stride_field < esize)
-      throw input_error(file, field, "byteStride of bufferView " + std::to_string(a.bufferView) + " is smaller than an element");
+      throw input_error(file, field,
+                        "byteStride of bufferView " + std::to_string(a.bufferView) + " is smaller than an element");
     const size_t stride = stride_field != 0 ? stride_field : esize;
-    const unsigned char* base = view_bytes(m, a.bufferView, a.byteOffset, stride * (out.count - 1) + esize, file, field);
+    const unsigned char* base =
+        view_bytes(m, a.bufferView, a.byteOffset, stride * (out.count - 1) + esize, file, field);
     for (size_t i = 0; i < out.count; ++i) decode_element(base + i * stride, i);
   }
   if (a.sparse.isSparse && a.sparse.count > 0) {

@@ -13,8 +13,8 @@
 #include <utility>
 #include <vector>
 
-#include "maskle/error.h"
 #include "draco_decode.h"
+#include "maskle/error.h"
 #include "meshopt_decode.h"
 #include "model.h"
 
@@ -54,8 +54,8 @@ std::vector<size_t> patch_for_tinygltf(const std::string& bytes, bool glb, std::
     const size_t at = (20 + json_size + 3) / 4 * 4;
     bin_chunk = at + 8 <= read_u32(bytes, 8) && read_u32(bytes, at + 4) == 0x004E4942u;
   }
-  json doc = json::parse(bytes.begin() + std::ptrdiff_t(json_at), bytes.begin() + std::ptrdiff_t(json_at + json_size), nullptr,
-                         false);
+  json doc = json::parse(bytes.begin() + std::ptrdiff_t(json_at), bytes.begin() + std::ptrdiff_t(json_at + json_size),
+                         nullptr, false);
   if (doc.is_discarded() || !doc.is_object()) return {};
   bool changed = false;
   if (doc.contains("meshes") && doc["meshes"].is_array() && doc.contains("accessors") && doc["accessors"].is_array())
@@ -64,10 +64,14 @@ std::vector<size_t> patch_for_tinygltf(const std::string& bytes, bool glb, std::
       for (const json& p : mesh["primitives"]) {
         if (!p.is_object() || !p.contains("indices") || !p["indices"].is_number_unsigned()) continue;
         const json* draco = p.contains("extensions") && p["extensions"].is_object() && p["extensions"].contains(kDraco)
-                                ? &p["extensions"][kDraco] : nullptr;
-        if (!draco || !draco->is_object() || !draco->contains("bufferView") || !(*draco)["bufferView"].is_number_unsigned()) continue;
+                                ? &p["extensions"][kDraco]
+                                : nullptr;
+        if (!draco || !draco->is_object() || !draco->contains("bufferView") ||
+            !(*draco)["bufferView"].is_number_unsigned())
+          continue;
         const size_t index = p["indices"].get<size_t>();
-        if (index >= doc["accessors"].size() || !doc["accessors"][index].is_object() || doc["accessors"][index].contains("bufferView"))
+        if (index >= doc["accessors"].size() || !doc["accessors"][index].is_object() ||
+            doc["accessors"][index].contains("bufferView"))
           continue;
         doc["accessors"][index]["bufferView"] = (*draco)["bufferView"];
         changed = true;
@@ -75,8 +79,7 @@ std::vector<size_t> patch_for_tinygltf(const std::string& bytes, bool glb, std::
     }
   bool uses_meshopt = false;
   if (doc.contains("extensionsUsed") && doc["extensionsUsed"].is_array())
-    for (const json& e : doc["extensionsUsed"])
-      uses_meshopt = uses_meshopt || e == kMeshopt[0] || e == kMeshopt[1];
+    for (const json& e : doc["extensionsUsed"]) uses_meshopt = uses_meshopt || e == kMeshopt[0] || e == kMeshopt[1];
   std::vector<size_t> placeholders;
   if (uses_meshopt && doc.contains("buffers") && doc["buffers"].is_array()) {
     for (size_t i = 0; i < doc["buffers"].size(); ++i) {
@@ -133,8 +136,11 @@ std::vector<unsigned char> decode_meshopt_view(const Model& m, size_t view, cons
   const size_t stride = extension_uint(e, "byteStride", true, 0, file, field);
   const size_t count = extension_uint(e, "count", true, 0, file, field);
   const std::string mode = e.contains("mode") && e["mode"].is_string() ? e["mode"].get<std::string>() : "";
-  const std::string filter = !e.contains("filter") ? "NONE" : e["filter"].is_string() ? e["filter"].get<std::string>() : "";
-  if (buffer >= m.buffers.size()) throw input_error(file, field + ".buffer", "buffer " + std::to_string(buffer) + " does not exist");
+  const std::string filter = !e.contains("filter")     ? "NONE"
+                             : e["filter"].is_string() ? e["filter"].get<std::string>()
+                                                       : "";
+  if (buffer >= m.buffers.size())
+    throw input_error(file, field + ".buffer", "buffer " + std::to_string(buffer) + " does not exist");
   if (placeholder[buffer])
     throw input_error(file, field + ".buffer", "buffer " + std::to_string(buffer) + " has no data (a fallback buffer)");
   const size_t have = m.buffers[buffer].data.size();
@@ -142,24 +148,36 @@ std::vector<unsigned char> decode_meshopt_view(const Model& m, size_t view, cons
     throw input_error(file, field, "extends past the end of buffer " + std::to_string(buffer));
   const size_t view_length = m.bufferViews[view].byteLength;
   if (stride == 0 || count > view_length / stride || count * stride != view_length)
-    throw input_error(file, field, "count x byteStride (" + std::to_string(count) + " x " + std::to_string(stride) +
-                                       ") differs from the bufferView's byteLength " + std::to_string(view_length));
+    throw input_error(file, field,
+                      "count x byteStride (" + std::to_string(count) + " x " + std::to_string(stride) +
+                          ") differs from the bufferView's byteLength " + std::to_string(view_length));
   // No codec mode expands data more than 64 times (ATTRIBUTES: 2 header bits per 16 bytes); a
   // larger claim is corrupt and is refused before allocating it.
   if (view_length / 128 > length + 64)
-    throw input_error(file, field, std::to_string(view_length) + " bytes cannot be decoded from " + std::to_string(length) +
-                                       " compressed bytes (corrupt?)");
+    throw input_error(file, field,
+                      std::to_string(view_length) + " bytes cannot be decoded from " + std::to_string(length) +
+                          " compressed bytes (corrupt?)");
   MeshoptMode mo;
-  if (mode == "ATTRIBUTES") mo = MeshoptMode::attributes;
-  else if (mode == "TRIANGLES") mo = MeshoptMode::triangles;
-  else if (mode == "INDICES") mo = MeshoptMode::indices;
-  else throw input_error(file, field + ".mode", "'" + mode + "' is not ATTRIBUTES, TRIANGLES or INDICES");
+  if (mode == "ATTRIBUTES")
+    mo = MeshoptMode::attributes;
+  else if (mode == "TRIANGLES")
+    mo = MeshoptMode::triangles;
+  else if (mode == "INDICES")
+    mo = MeshoptMode::indices;
+  else
+    throw input_error(file, field + ".mode", "'" + mode + "' is not ATTRIBUTES, TRIANGLES or INDICES");
   MeshoptFilter fi;
-  if (filter == "NONE") fi = MeshoptFilter::none;
-  else if (filter == "OCTAHEDRAL") fi = MeshoptFilter::octahedral;
-  else if (filter == "QUATERNION") fi = MeshoptFilter::quaternion;
-  else if (filter == "EXPONENTIAL") fi = MeshoptFilter::exponential;
-  else throw input_error(file, field + ".filter", "'" + filter + "' is not supported (NONE, OCTAHEDRAL, QUATERNION, EXPONENTIAL)");
+  if (filter == "NONE")
+    fi = MeshoptFilter::none;
+  else if (filter == "OCTAHEDRAL")
+    fi = MeshoptFilter::octahedral;
+  else if (filter == "QUATERNION")
+    fi = MeshoptFilter::quaternion;
+  else if (filter == "EXPONENTIAL")
+    fi = MeshoptFilter::exponential;
+  else
+    throw input_error(file, field + ".filter",
+                      "'" + filter + "' is not supported (NONE, OCTAHEDRAL, QUATERNION, EXPONENTIAL)");
   return decode_meshopt(m.buffers[buffer].data.data() + offset, length, count, stride, mo, fi, file, field);
 }
 
@@ -174,10 +192,12 @@ void recompute_bounds(tinygltf::Accessor& a, const std::vector<unsigned char>& b
   if (stride < esize || a.byteOffset > bytes.size() || a.count - 1 > (bytes.size() - a.byteOffset) / stride ||
       (a.count - 1) * stride + esize > bytes.size() - a.byteOffset)
     return;
-  std::vector<double> lo(size_t(n), std::numeric_limits<double>::infinity()), hi(size_t(n), -std::numeric_limits<double>::infinity());
+  std::vector<double> lo(size_t(n), std::numeric_limits<double>::infinity()),
+      hi(size_t(n), -std::numeric_limits<double>::infinity());
   for (size_t i = 0; i < a.count; ++i)
     for (int c = 0; c < n; ++c) {
-      const double v = decode_component(bytes.data() + a.byteOffset + i * stride + size_t(c) * csize, a.componentType, false);
+      const double v =
+          decode_component(bytes.data() + a.byteOffset + i * stride + size_t(c) * csize, a.componentType, false);
       lo[size_t(c)] = std::min(lo[size_t(c)], v), hi[size_t(c)] = std::max(hi[size_t(c)], v);
     }
   a.minValues = lo;
@@ -193,10 +213,12 @@ size_t decode_draco_primitive(Model& m, int mesh, int prim_index, std::vector<st
   const json e = to_json(prim.extensions.at(kDraco));
   if (!e.is_object()) throw input_error(file, field, "must be an object");
   const size_t view = extension_uint(e, "bufferView", true, 0, file, field);
-  if (view >= views.size()) throw input_error(file, field + ".bufferView", "bufferView " + std::to_string(view) + " does not exist");
+  if (view >= views.size())
+    throw input_error(file, field + ".bufferView", "bufferView " + std::to_string(view) + " does not exist");
   if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != TINYGLTF_MODE_TRIANGLE_STRIP)
     throw input_error(file, field, "mode " + std::to_string(prim.mode) + " is not TRIANGLES or TRIANGLE_STRIP");
-  if (!e.contains("attributes") || !e["attributes"].is_object()) throw input_error(file, field + ".attributes", "is missing");
+  if (!e.contains("attributes") || !e["attributes"].is_object())
+    throw input_error(file, field + ".attributes", "is missing");
 
   std::vector<DracoAttributeRequest> requests;
   std::vector<std::pair<std::string, int>> targets;  // (semantic, accessor) per request
@@ -217,7 +239,8 @@ size_t decode_draco_primitive(Model& m, int mesh, int prim_index, std::vector<st
   }
   if (prim.indices >= 0) {
     if (size_t(prim.indices) >= m.accessors.size())
-      throw input_error(file, primitive_field(mesh, prim_index) + ".indices", "accessor " + std::to_string(prim.indices) + " does not exist");
+      throw input_error(file, primitive_field(mesh, prim_index) + ".indices",
+                        "accessor " + std::to_string(prim.indices) + " does not exist");
     const int ct = m.accessors[size_t(prim.indices)].componentType;
     if (ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
         ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
@@ -238,37 +261,44 @@ size_t decode_draco_primitive(Model& m, int mesh, int prim_index, std::vector<st
   for (size_t k = 0; k < requests.size(); ++k) {
     tinygltf::Accessor& a = m.accessors[size_t(targets[k].second)];
     if (a.count != d.points)
-      throw input_error(file, field, indexed("accessors", size_t(targets[k].second)) + " (" + targets[k].first + ") has count " +
-                                         std::to_string(a.count) + ", the Draco data decodes to " + std::to_string(d.points) + " points");
+      throw input_error(file, field,
+                        indexed("accessors", size_t(targets[k].second)) + " (" + targets[k].first + ") has count " +
+                            std::to_string(a.count) + ", the Draco data decodes to " + std::to_string(d.points) +
+                            " points");
     // Vertex attribute elements start on 4-byte boundaries (3.6.2.4): pad each to the stride.
     const size_t esize = d.points ? d.attributes[k].size() / d.points : 0, stride = (esize + 3) / 4 * 4;
     std::vector<unsigned char> bytes(size_t(d.points) * stride, 0);
-    for (size_t p = 0; p < d.points; ++p) std::memcpy(bytes.data() + p * stride, d.attributes[k].data() + p * esize, esize);
+    for (size_t p = 0; p < d.points; ++p)
+      std::memcpy(bytes.data() + p * stride, d.attributes[k].data() + p * esize, esize);
     a.bufferView = add_view(std::move(bytes), TINYGLTF_TARGET_ARRAY_BUFFER, stride);
     a.byteOffset = 0;
     a.sparse = tinygltf::Accessor().sparse;
-    if (!a.minValues.empty() || !a.maxValues.empty() || targets[k].first == "POSITION") recompute_bounds(a, views.back(), stride);
+    if (!a.minValues.empty() || !a.maxValues.empty() || targets[k].first == "POSITION")
+      recompute_bounds(a, views.back(), stride);
   }
   if (prim.indices >= 0 || !d.indices.empty()) {
     if (prim.indices < 0) {
       tinygltf::Accessor a;
       a.type = TINYGLTF_TYPE_SCALAR;
-      a.componentType = d.points <= 65535 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+      a.componentType =
+          d.points <= 65535 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
       a.count = d.indices.size();
       m.accessors.push_back(a);
       prim.indices = int(m.accessors.size() - 1);
     }
     tinygltf::Accessor& a = m.accessors[size_t(prim.indices)];
     if (prim.mode == TINYGLTF_MODE_TRIANGLES && a.count != d.indices.size())
-      throw input_error(file, field, indexed("accessors", size_t(prim.indices)) + " (indices) has count " + std::to_string(a.count) +
-                                         ", the Draco data decodes to " + std::to_string(d.indices.size()) + " indices");
+      throw input_error(file, field,
+                        indexed("accessors", size_t(prim.indices)) + " (indices) has count " + std::to_string(a.count) +
+                            ", the Draco data decodes to " + std::to_string(d.indices.size()) + " indices");
     const size_t csize = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(a.componentType)));
     const uint64_t limit = csize == 1 ? 0xffu : csize == 2 ? 0xffffu : 0xffffffffu;
     std::vector<unsigned char> bytes(d.indices.size() * csize);
     for (size_t i = 0; i < d.indices.size(); ++i) {
       if (d.indices[i] > limit)
-        throw input_error(file, field, "index " + std::to_string(d.indices[i]) + " does not fit the componentType of " +
-                                           indexed("accessors", size_t(prim.indices)));
+        throw input_error(file, field,
+                          "index " + std::to_string(d.indices[i]) + " does not fit the componentType of " +
+                              indexed("accessors", size_t(prim.indices)));
       const uint32_t v = d.indices[i];
       std::memcpy(bytes.data() + i * csize, &v, csize);  // little-endian
     }
@@ -328,12 +358,14 @@ std::vector<std::string> decode_compressed(Model& m, const std::string& file, co
     if (bv.buffer < 0 || size_t(bv.buffer) >= m.buffers.size())
       throw input_error(file, indexed("bufferViews", i), "buffer " + std::to_string(bv.buffer) + " does not exist");
     if (placeholder[size_t(bv.buffer)])
-      throw input_error(file, indexed("bufferViews", i), "buffer " + std::to_string(bv.buffer) +
-                                                             " has no data (a meshopt fallback buffer) and the view is not compressed");
+      throw input_error(file, indexed("bufferViews", i),
+                        "buffer " + std::to_string(bv.buffer) +
+                            " has no data (a meshopt fallback buffer) and the view is not compressed");
     const std::vector<unsigned char>& b = m.buffers[size_t(bv.buffer)].data;
     if (bv.byteOffset > b.size() || bv.byteLength > b.size() - bv.byteOffset)
       throw input_error(file, indexed("bufferViews", i), "extends past the end of buffer " + std::to_string(bv.buffer));
-    views[i].assign(b.begin() + std::ptrdiff_t(bv.byteOffset), b.begin() + std::ptrdiff_t(bv.byteOffset + bv.byteLength));
+    views[i].assign(b.begin() + std::ptrdiff_t(bv.byteOffset),
+                    b.begin() + std::ptrdiff_t(bv.byteOffset + bv.byteLength));
   }
   // Bounds of accessors over decoded meshopt data (filters are lossy; the bounds in the file
   // describe the uncompressed original).
@@ -379,9 +411,10 @@ std::vector<std::string> decode_compressed(Model& m, const std::string& file, co
   m.bufferViews = std::move(kept);
   m.buffers.assign(1, std::move(out));
   for (std::vector<std::string>* list : {&m.extensionsUsed, &m.extensionsRequired})
-    list->erase(std::remove_if(list->begin(), list->end(),
-                               [](const std::string& s) { return s == kDraco || s == kMeshopt[0] || s == kMeshopt[1]; }),
-                list->end());
+    list->erase(
+        std::remove_if(list->begin(), list->end(),
+                       [](const std::string& s) { return s == kDraco || s == kMeshopt[0] || s == kMeshopt[1]; }),
+        list->end());
   return decoded;
 }
 

@@ -16,7 +16,8 @@ namespace {
 
 // Every point's value of `att` converted to OutT, into `out` (point order).
 template <typename OutT>
-bool convert_attribute(const draco::PointAttribute& att, uint32_t points, int components, std::vector<unsigned char>& out) {
+bool convert_attribute(const draco::PointAttribute& att, uint32_t points, int components,
+                       std::vector<unsigned char>& out) {
   out.resize(size_t(points) * size_t(components) * sizeof(OutT));
   std::vector<OutT> value(static_cast<size_t>(components), OutT{});
   for (uint32_t p = 0; p < points; ++p) {
@@ -28,15 +29,23 @@ bool convert_attribute(const draco::PointAttribute& att, uint32_t points, int co
   return true;
 }
 
-bool convert(const draco::PointAttribute& att, uint32_t points, const DracoAttributeRequest& r, std::vector<unsigned char>& out) {
+bool convert(const draco::PointAttribute& att, uint32_t points, const DracoAttributeRequest& r,
+             std::vector<unsigned char>& out) {
   switch (r.component_type) {
-    case 5120: return convert_attribute<int8_t>(att, points, r.components, out);
-    case 5121: return convert_attribute<uint8_t>(att, points, r.components, out);
-    case 5122: return convert_attribute<int16_t>(att, points, r.components, out);
-    case 5123: return convert_attribute<uint16_t>(att, points, r.components, out);
-    case 5125: return convert_attribute<uint32_t>(att, points, r.components, out);
-    case 5126: return convert_attribute<float>(att, points, r.components, out);
-    default: return false;
+    case 5120:
+      return convert_attribute<int8_t>(att, points, r.components, out);
+    case 5121:
+      return convert_attribute<uint8_t>(att, points, r.components, out);
+    case 5122:
+      return convert_attribute<int16_t>(att, points, r.components, out);
+    case 5123:
+      return convert_attribute<uint16_t>(att, points, r.components, out);
+    case 5125:
+      return convert_attribute<uint32_t>(att, points, r.components, out);
+    case 5126:
+      return convert_attribute<float>(att, points, r.components, out);
+    default:
+      return false;
   }
 }
 
@@ -74,8 +83,9 @@ DracoMesh decode_draco(const unsigned char* data, size_t size, const std::vector
       for (int k = 0; k < 3; ++k) {
         const uint32_t i = mesh->face(f)[k].value();
         if (i >= out.points)
-          throw input_error(file, field, "corrupt Draco data: triangle " + std::to_string(f.value()) + " refers to point " +
-                                             std::to_string(i) + " of " + std::to_string(out.points));
+          throw input_error(file, field,
+                            "corrupt Draco data: triangle " + std::to_string(f.value()) + " refers to point " +
+                                std::to_string(i) + " of " + std::to_string(out.points));
         out.indices.push_back(i);
       }
   }
@@ -83,13 +93,15 @@ DracoMesh decode_draco(const unsigned char* data, size_t size, const std::vector
     const draco::PointAttribute* att = cloud->GetAttributeByUniqueId(r.unique_id);
     if (!att) throw input_error(file, field, "the Draco data has no attribute with id " + std::to_string(r.unique_id));
     if (att->num_components() != r.components)
-      throw input_error(file, field, "the Draco attribute " + std::to_string(r.unique_id) + " has " +
-                                         std::to_string(int(att->num_components())) + " components, its accessor " +
-                                         std::to_string(r.components));
+      throw input_error(file, field,
+                        "the Draco attribute " + std::to_string(r.unique_id) + " has " +
+                            std::to_string(int(att->num_components())) + " components, its accessor " +
+                            std::to_string(r.components));
     out.attributes.emplace_back();
     if (!convert(*att, out.points, r, out.attributes.back()))
-      throw input_error(file, field, "the values of Draco attribute " + std::to_string(r.unique_id) +
-                                         " do not fit its accessor's componentType " + std::to_string(r.component_type));
+      throw input_error(file, field,
+                        "the values of Draco attribute " + std::to_string(r.unique_id) +
+                            " do not fit its accessor's componentType " + std::to_string(r.component_type));
   }
   return out;
 }

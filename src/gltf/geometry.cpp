@@ -20,14 +20,15 @@ std::vector<glm::uvec3> assemble_triangles(const std::vector<uint32_t>& idx, int
                                            const std::string& field) {
   std::vector<glm::uvec3> tris;
   if (mode == TINYGLTF_MODE_TRIANGLES) {
-    if (idx.size() % 3 != 0) throw input_error(file, field, "TRIANGLES with an index count that is not a multiple of 3");
+    if (idx.size() % 3 != 0)
+      throw input_error(file, field, "TRIANGLES with an index count that is not a multiple of 3");
     for (size_t i = 0; i + 2 < idx.size(); i += 3) tris.push_back({idx[i], idx[i + 1], idx[i + 2]});
     return tris;
   }
   for (size_t i = 0; i + 2 < idx.size(); ++i) {
-    glm::uvec3 t = mode == TINYGLTF_MODE_TRIANGLE_STRIP
-                       ? (i % 2 == 0 ? glm::uvec3(idx[i], idx[i + 1], idx[i + 2]) : glm::uvec3(idx[i + 1], idx[i], idx[i + 2]))
-                       : glm::uvec3(idx[i + 1], idx[i + 2], idx[0]);
+    glm::uvec3 t = mode == TINYGLTF_MODE_TRIANGLE_STRIP ? (i % 2 == 0 ? glm::uvec3(idx[i], idx[i + 1], idx[i + 2])
+                                                                      : glm::uvec3(idx[i + 1], idx[i], idx[i + 2]))
+                                                        : glm::uvec3(idx[i + 1], idx[i + 2], idx[0]);
     if (t.x != t.y && t.y != t.z && t.x != t.z) tris.push_back(t);
   }
   return tris;

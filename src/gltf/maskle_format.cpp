@@ -60,8 +60,7 @@ Maskle maskle_of_model(const Model& m, const std::string& path) {
 
   const json extras = to_json(n.extras);
   const json& x = member(extras, "maskle", path, "extras.maskle");
-  if (!x.contains("version") || x["version"] != 1)
-    throw input_error(path, "extras.maskle.version", "must be 1");
+  if (!x.contains("version") || x["version"] != 1) throw input_error(path, "extras.maskle.version", "must be 1");
   const json& landmarks = member(x, "landmarks", path, "extras.maskle.landmarks");
   for (int k = 0; k < marker_count; ++k) {
     const std::string field = std::string("extras.maskle.landmarks.") + marker_names()[size_t(k)];
@@ -93,8 +92,8 @@ Maskle maskle_of_model(const Model& m, const std::string& path) {
     const std::string field = "extras.maskle.anchors." + name;
     const json& a = member(anchors, name.c_str(), path, field);
     JointAnchor anchor;
-    anchor.triangle = vertex_index(member(a, "triangle", path, field + ".triangle"), uint32_t(mk.triangles.size()), path,
-                                   field + ".triangle");
+    anchor.triangle = vertex_index(member(a, "triangle", path, field + ".triangle"), uint32_t(mk.triangles.size()),
+                                   path, field + ".triangle");
     anchor.barycentric = vec3_of(member(a, "barycentric", path, field + ".barycentric"), path, field + ".barycentric");
     anchor.offset = vec3_of(member(a, "offset", path, field + ".offset"), path, field + ".offset");
     mk.anchors.push_back(anchor);
@@ -182,7 +181,8 @@ void write_maskle(const Maskle& mk, const std::string& path) {
   for (int k = 0; k < marker_count; ++k) points[size_t(k)] = mk.positions[mk.landmarks[size_t(k)]];
   const float size = face_frame(points).size;
   std::vector<glm::vec3> joint_positions;
-  for (uint32_t j = 0; j < J; ++j) joint_positions.push_back(anchor_position(mk.anchors[j], mk.positions, mk.triangles, size));
+  for (uint32_t j = 0; j < J; ++j)
+    joint_positions.push_back(anchor_position(mk.anchors[j], mk.positions, mk.triangles, size));
   m.nodes[0].skin = add_skeleton(m, 0, mk.joint_names, mk.joint_parents, joint_positions, glm::dmat4(1.0));
   write_model(std::move(m), path);
 }

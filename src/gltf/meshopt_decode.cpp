@@ -18,7 +18,8 @@ std::vector<unsigned char> decode_meshopt(const unsigned char* data, size_t size
     if (stride == 0 || stride % 4 != 0 || stride > 256)
       throw input_error(file, field, "byteStride " + s + " is not a multiple of 4 in 4..256 (mode ATTRIBUTES)");
   } else {
-    if (stride != 2 && stride != 4) throw input_error(file, field, "byteStride " + s + " must be 2 or 4 for index data");
+    if (stride != 2 && stride != 4)
+      throw input_error(file, field, "byteStride " + s + " must be 2 or 4 for index data");
     if (filter != MeshoptFilter::none) throw input_error(file, field, "a filter is only allowed with mode ATTRIBUTES");
     if (mode == MeshoptMode::triangles && count % 3 != 0)
       throw input_error(file, field, "count " + std::to_string(count) + " is not a multiple of 3 (mode TRIANGLES)");
@@ -36,19 +37,31 @@ std::vector<unsigned char> decode_meshopt(const unsigned char* data, size_t size
       // 0xa0 is version 0 of the vertex codec, the only one meshoptimizer 0.18 decodes
       // (KHR_meshopt_compression also allows version 1, 0xa1).
       if (size > 0 && data[0] != 0xa0 && (data[0] & 0xf0) == 0xa0)
-        throw input_error(file, field, "vertex codec version " + std::to_string(data[0] & 0x0f) +
-                                           " is not supported (meshoptimizer 0.18 decodes version 0)");
+        throw input_error(file, field,
+                          "vertex codec version " + std::to_string(data[0] & 0x0f) +
+                              " is not supported (meshoptimizer 0.18 decodes version 0)");
       rc = meshopt_decodeVertexBuffer(out.data(), count, stride, data, size);
       break;
-    case MeshoptMode::triangles: rc = meshopt_decodeIndexBuffer(out.data(), count, stride, data, size); break;
-    case MeshoptMode::indices: rc = meshopt_decodeIndexSequence(out.data(), count, stride, data, size); break;
+    case MeshoptMode::triangles:
+      rc = meshopt_decodeIndexBuffer(out.data(), count, stride, data, size);
+      break;
+    case MeshoptMode::indices:
+      rc = meshopt_decodeIndexSequence(out.data(), count, stride, data, size);
+      break;
   }
   if (rc != 0) throw input_error(file, field, "corrupt meshopt data (the decoder returned " + std::to_string(rc) + ")");
   switch (filter) {
-    case MeshoptFilter::none: break;
-    case MeshoptFilter::octahedral: meshopt_decodeFilterOct(out.data(), count, stride); break;
-    case MeshoptFilter::quaternion: meshopt_decodeFilterQuat(out.data(), count, stride); break;
-    case MeshoptFilter::exponential: meshopt_decodeFilterExp(out.data(), count, stride); break;
+    case MeshoptFilter::none:
+      break;
+    case MeshoptFilter::octahedral:
+      meshopt_decodeFilterOct(out.data(), count, stride);
+      break;
+    case MeshoptFilter::quaternion:
+      meshopt_decodeFilterQuat(out.data(), count, stride);
+      break;
+    case MeshoptFilter::exponential:
+      meshopt_decodeFilterExp(out.data(), count, stride);
+      break;
   }
   return out;
 }

@@ -36,8 +36,8 @@ struct FaceScene::Document {
 // The adapter's internals: external linkage so that its files share them, used nowhere else.
 namespace gltf {
 
-using tinygltf::Model;
 using nlohmann::json;
+using tinygltf::Model;
 
 // ---- Small helpers ------------------------------------------------------------------------------
 
@@ -58,10 +58,14 @@ inline bool is_triangle_mode(int mode) {
 // tinygltf::Value <-> nlohmann::json, so that extras can be read and built with a real JSON API.
 inline json to_json(const tinygltf::Value& v) {
   switch (v.Type()) {
-    case tinygltf::INT_TYPE: return v.Get<int>();
-    case tinygltf::REAL_TYPE: return v.Get<double>();
-    case tinygltf::BOOL_TYPE: return v.Get<bool>();
-    case tinygltf::STRING_TYPE: return v.Get<std::string>();
+    case tinygltf::INT_TYPE:
+      return v.Get<int>();
+    case tinygltf::REAL_TYPE:
+      return v.Get<double>();
+    case tinygltf::BOOL_TYPE:
+      return v.Get<bool>();
+    case tinygltf::STRING_TYPE:
+      return v.Get<std::string>();
     case tinygltf::ARRAY_TYPE: {
       json a = json::array();
       for (size_t i = 0; i < v.ArrayLen(); ++i) a.push_back(to_json(v.Get(int(i))));
@@ -72,7 +76,8 @@ inline json to_json(const tinygltf::Value& v) {
       for (const std::string& k : v.Keys()) o[k] = to_json(v.Get(k));
       return o;
     }
-    default: return nullptr;
+    default:
+      return nullptr;
   }
 }
 
@@ -171,7 +176,8 @@ struct SkinnedNode {
 SkinnedNode read_skinned_node(const Model& m, int node, const std::vector<glm::dmat4>& world, const std::string& file);
 void read_joints(const Model& m, int skin, std::vector<std::string>& names, std::vector<int>& parents);
 std::vector<glm::dmat4> inverse_bind_matrices(const Model& m, int skin, const std::string& file);
-void pose_skinned_face(const Model& m, int node, const std::vector<glm::dmat4>& world, Geometry& g, const std::string& file);
+void pose_skinned_face(const Model& m, int node, const std::vector<glm::dmat4>& world, Geometry& g,
+                       const std::string& file);
 
 // ---- write.cpp: appending data, serialisation ---------------------------------------------------
 
@@ -196,8 +202,8 @@ struct Appender {
 
   // Accessor over a new bufferView. Vertex attributes (ARRAY_BUFFER) get an explicit byteStride.
   template <typename T>
-  int accessor(const std::vector<T>& elements, int component_type, int type, int target,
-               std::vector<double> min = {}, std::vector<double> max = {}) {
+  int accessor(const std::vector<T>& elements, int component_type, int type, int target, std::vector<double> min = {},
+               std::vector<double> max = {}) {
     tinygltf::Accessor a;
     a.bufferView = view(elements.data(), elements.size() * sizeof(T), target,
                         target == TINYGLTF_TARGET_ARRAY_BUFFER ? sizeof(T) : 0);
@@ -226,11 +232,13 @@ struct Appender {
     if (vertex_count <= 65535) {  // 65535 is the primitive restart value, not a valid index
       std::vector<uint16_t> idx;
       for (const glm::uvec3& t : tris) idx.insert(idx.end(), {uint16_t(t.x), uint16_t(t.y), uint16_t(t.z)});
-      return accessor(idx, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+      return accessor(idx, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR,
+                      TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
     }
     std::vector<uint32_t> idx;
     for (const glm::uvec3& t : tris) idx.insert(idx.end(), {t.x, t.y, t.z});
-    return accessor(idx, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    return accessor(idx, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR,
+                    TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
   }
 
   // JOINTS_n (UNSIGNED_BYTE up to 256 joints, else UNSIGNED_SHORT; never normalized) and WEIGHTS_n (FLOAT).

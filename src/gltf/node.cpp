@@ -33,8 +33,9 @@ glm::dmat4 local_matrix(const tinygltf::Node& n) {
     r[1] = glm::dvec4(2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w), 0);
     r[2] = glm::dvec4(2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y), 0);
   }
-  if (n.scale.size() == 3) s = glm::dmat4(glm::dmat3(glm::dvec3(n.scale[0], 0, 0), glm::dvec3(0, n.scale[1], 0),
-                                                      glm::dvec3(0, 0, n.scale[2])));
+  if (n.scale.size() == 3)
+    s = glm::dmat4(
+        glm::dmat3(glm::dvec3(n.scale[0], 0, 0), glm::dvec3(0, n.scale[1], 0), glm::dvec3(0, 0, n.scale[2])));
   return t * r * s;
 }
 

@@ -94,8 +94,10 @@ size_t json_depth(const char* p, size_t n) {
   for (size_t i = 0; i < n; ++i) {
     const char c = p[i];
     if (in_string) {
-      if (c == '\\') ++i;
-      else if (c == '"') in_string = false;
+      if (c == '\\')
+        ++i;
+      else if (c == '"')
+        in_string = false;
     } else if (c == '"') {
       in_string = true;
     } else if (c == '[' || c == '{') {
@@ -111,12 +113,15 @@ constexpr size_t kMaxJsonDepth = 256;
 // GLB container checks (chapter 4) with messages that say what is wrong: header, declared length
 // against the file size, chunk lengths, the JSON chunk first. Returns the JSON chunk's extent.
 std::pair<size_t, size_t> check_glb(const std::string& b, const std::string& file) {
-  if (b.size() < 20) throw input_error(file, "glb", "truncated: " + std::to_string(b.size()) + " bytes, shorter than a GLB header and one chunk");
+  if (b.size() < 20)
+    throw input_error(file, "glb",
+                      "truncated: " + std::to_string(b.size()) + " bytes, shorter than a GLB header and one chunk");
   const uint32_t version = read_u32(b, 4), length = read_u32(b, 8);
   if (version != 2) throw input_error(file, "glb.version", "is " + std::to_string(version) + ", expected 2");
   if (length > b.size())
-    throw input_error(file, "glb.length", "truncated: the header declares " + std::to_string(length) + " bytes, the file has " +
-                                              std::to_string(b.size()));
+    throw input_error(file, "glb.length",
+                      "truncated: the header declares " + std::to_string(length) + " bytes, the file has " +
+                          std::to_string(b.size()));
   const uint32_t json_length = read_u32(b, 12);
   if (read_u32(b, 16) != 0x4E4F534Au) throw input_error(file, "glb.chunks[0]", "the first chunk is not JSON");
   if (uint64_t(json_length) + 20 > length)
@@ -126,7 +131,8 @@ std::pair<size_t, size_t> check_glb(const std::string& b, const std::string& fil
   if (at + 8 <= length) {
     const uint32_t bin_length = read_u32(b, at);
     if (uint64_t(bin_length) + at + 8 > length)
-      throw input_error(file, "glb.chunks[1].chunkLength", "the BIN chunk extends past the end of the file (truncated?)");
+      throw input_error(file, "glb.chunks[1].chunkLength",
+                        "the BIN chunk extends past the end of the file (truncated?)");
   }
   return {20, size_t(json_length)};
 }
@@ -149,7 +155,9 @@ Model parse_model(const std::string& bytes, const std::string& path, const std::
       if (err) *err += "external file '" + p + "' cannot be read when loading from memory\n";
       return false;
     };
-    fs.WriteWholeFile = [](std::string*, const std::string&, const std::vector<unsigned char>&, void*) { return false; };
+    fs.WriteWholeFile = [](std::string*, const std::string&, const std::vector<unsigned char>&, void*) {
+      return false;
+    };
     loader.SetFsCallbacks(fs);
   }
   Model model;

@@ -18,7 +18,8 @@ using namespace gltf;
 
 namespace {
 
-FaceScene face_of_model(std::shared_ptr<FaceScene::Document> doc, const std::string& path, const FaceLoadOptions& options) {
+FaceScene face_of_model(std::shared_ptr<FaceScene::Document> doc, const std::string& path,
+                        const FaceLoadOptions& options) {
   doc->scene = active_scene(doc->model);
   const Model& m = doc->model;
   if (!options.mesh_name.empty() && !options.node_name.empty())
@@ -43,8 +44,9 @@ FaceScene face_of_model(std::shared_ptr<FaceScene::Document> doc, const std::str
       if (node < 0 && nd.name == options.node_name) node = n;
     }
     if (node < 0)
-      throw input_error(path, "nodes", "no node named '" + options.node_name + "' in the scene (nodes with a triangle mesh: " +
-                                           quoted_list(names) + ")");
+      throw input_error(path, "nodes",
+                        "no node named '" + options.node_name +
+                            "' in the scene (nodes with a triangle mesh: " + quoted_list(names) + ")");
     mesh = m.nodes[size_t(node)].mesh;
     if (mesh < 0 || mesh_vertex_count(m, mesh) == 0)
       throw input_error(path, indexed("nodes", size_t(node)), "node '" + options.node_name + "' has no triangle mesh");
@@ -54,10 +56,12 @@ FaceScene face_of_model(std::shared_ptr<FaceScene::Document> doc, const std::str
     if (mesh < 0) {
       std::vector<std::string> names;
       for (const tinygltf::Mesh& me : m.meshes) names.push_back(me.name);
-      throw input_error(path, "meshes", "no mesh named '" + options.mesh_name + "' (available: " + quoted_list(names) + ")");
+      throw input_error(path, "meshes",
+                        "no mesh named '" + options.mesh_name + "' (available: " + quoted_list(names) + ")");
     }
     if (!node_of_mesh.count(mesh))
-      throw input_error(path, indexed("meshes", size_t(mesh)), "mesh '" + options.mesh_name + "' is not used by a node of the scene");
+      throw input_error(path, indexed("meshes", size_t(mesh)),
+                        "mesh '" + options.mesh_name + "' is not used by a node of the scene");
     if (mesh_vertex_count(m, mesh) == 0)
       throw input_error(path, indexed("meshes", size_t(mesh)), "mesh '" + options.mesh_name + "' has no triangles");
     node = node_of_mesh[mesh];
@@ -102,7 +106,8 @@ void warn_decoded(FaceScene& face, const std::vector<std::string>& decoded) {
   if (decoded.empty()) return;
   std::string names;
   for (const std::string& n : decoded) names += (names.empty() ? "" : ", ") + n;
-  face.warnings.push_back("decoded " + names + "; compressors usually renumber vertices, so the marker indices must "
+  face.warnings.push_back("decoded " + names +
+                          "; compressors usually renumber vertices, so the marker indices must "
                           "be picked on this file, not on an uncompressed original");
 }
 

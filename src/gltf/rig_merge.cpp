@@ -51,7 +51,8 @@ int add_skeleton(Model& m, int scene, const std::vector<std::string>& names, con
       skin.skeleton = first + int(j);
     }
     glm::dmat4 inverse_joint(1.0);
-    for (int k = int(j); k != -1; k = parents[size_t(k)]) inverse_joint[3] -= glm::dvec4(glm::dvec3(translation[size_t(k)]), 0.0);
+    for (int k = int(j); k != -1; k = parents[size_t(k)])
+      inverse_joint[3] -= glm::dvec4(glm::dvec3(translation[size_t(k)]), 0.0);
     ibm[j] = glm::mat4(inverse_joint * mesh_world);
   }
   skin.inverseBindMatrices = Appender{m}.accessor(ibm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, 0);
@@ -67,7 +68,8 @@ void check_rig(const FaceScene& face, const FaceRig& rig, const Model& m, const 
   if (J == 0 || rig.joint_parents.size() != J || rig.joint_positions.size() != J)
     fail("joint names, parents and positions must have the same non-zero count");
   if (rig.joints.size() != V || rig.weights.size() != V) fail("joints/weights must have one entry per face vertex");
-  if (std::count(rig.joint_parents.begin(), rig.joint_parents.end(), -1) != 1) fail("the rig must have exactly one root");
+  if (std::count(rig.joint_parents.begin(), rig.joint_parents.end(), -1) != 1)
+    fail("the rig must have exactly one root");
   for (size_t j = 0; j < J; ++j) {
     // Walking up from j must reach the root within J steps (parents in range, no cycle).
     int p = int(j);
@@ -121,9 +123,12 @@ void bake_world_transform(Model& m, int mesh_index, const glm::dmat4& world, con
     // TANGENT deltas by the normal matrix / linear part without renormalising.
     for (std::map<std::string, int>& target : prim.targets)
       for (auto& [name, accessor] : target) {
-        if (name == "POSITION") accessor = add.positions(transformed(accessor, linear, 0.0, false).second);
-        else if (name == "NORMAL") accessor = add.vec3s(transformed(accessor, normal_matrix, 0.0, false).second);
-        else if (name == "TANGENT") accessor = add.vec3s(transformed(accessor, linear, 0.0, false).second);
+        if (name == "POSITION")
+          accessor = add.positions(transformed(accessor, linear, 0.0, false).second);
+        else if (name == "NORMAL")
+          accessor = add.vec3s(transformed(accessor, normal_matrix, 0.0, false).second);
+        else if (name == "TANGENT")
+          accessor = add.vec3s(transformed(accessor, linear, 0.0, false).second);
       }
     if (mirrored && is_triangle_mode(prim.mode) && position_accessor(prim) >= 0) {
       const size_t n = m.accessors[size_t(position_accessor(mesh.primitives[pi]))].count;
@@ -157,7 +162,8 @@ int move_mesh_to_root(Model& m, int node, int scene) {
     m.nodes.push_back(n);
     holder = int(m.nodes.size() - 1);
   } else {
-    for (tinygltf::Node& p : m.nodes) p.children.erase(std::remove(p.children.begin(), p.children.end(), node), p.children.end());
+    for (tinygltf::Node& p : m.nodes)
+      p.children.erase(std::remove(p.children.begin(), p.children.end(), node), p.children.end());
     for (tinygltf::Scene& s : m.scenes) s.nodes.erase(std::remove(s.nodes.begin(), s.nodes.end(), node), s.nodes.end());
     tinygltf::Node& n = m.nodes[size_t(node)];
     n.matrix.clear();
@@ -260,7 +266,8 @@ std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, 
   const size_t OJ = old_joints.size(), V = face.mesh.positions.size(), RJ = rig.joint_names.size();
   const std::vector<glm::dmat4> ibm = inverse_bind_matrices(m, skin, face.path);
   const SkinnedNode old = read_skinned_node(m, node, world, face.path);
-  if (old.weights.size() != V * OJ) throw Error(ExitCode::output, path, "rig", "the face scene does not match its document");
+  if (old.weights.size() != V * OJ)
+    throw Error(ExitCode::output, path, "rig", "the face scene does not match its document");
 
   // The parent joint: named, or the one that dominates where the face gets facial weights.
   int parent = -1;
@@ -269,7 +276,8 @@ std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, 
       if (m.nodes[size_t(old_joints[k])].name == options.parent_joint) parent = int(k);
     if (parent < 0)
       throw Error(ExitCode::usage, face.path, "--parent-joint",
-                  "the face's skin has no joint named '" + options.parent_joint + "' (joints: " + quoted_list(face.skin_joint_names) + ")");
+                  "the face's skin has no joint named '" + options.parent_joint +
+                      "' (joints: " + quoted_list(face.skin_joint_names) + ")");
   } else {
     std::vector<double> score(OJ, 0.0), total(OJ, 0.0);
     for (size_t v = 0; v < V; ++v) {
@@ -281,7 +289,8 @@ std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, 
     const bool any = *std::max_element(score.begin(), score.end()) > 0.0;
     const std::vector<double>& by = any ? score : total;
     parent = int(std::max_element(by.begin(), by.end()) - by.begin());
-    report.warnings.push_back("the face already has a skin (" + std::to_string(OJ) + " joints): facial joints added under '" +
+    report.warnings.push_back("the face already has a skin (" + std::to_string(OJ) +
+                              " joints): facial joints added under '" +
                               m.nodes[size_t(old_joints[size_t(parent)])].name +
                               "', the joint that dominates the face; choose another with --parent-joint");
   }
@@ -338,7 +347,8 @@ std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, 
       const double wp = old.weights[size_t(v) * OJ + size_t(parent)];
       std::vector<std::pair<double, size_t>> body, facial;  // (weight, merged joint index)
       for (size_t k = 0; k < OJ; ++k)
-        if (k != size_t(parent) && old.weights[size_t(v) * OJ + k] != 0.0) body.push_back({old.weights[size_t(v) * OJ + k], k});
+        if (k != size_t(parent) && old.weights[size_t(v) * OJ + k] != 0.0)
+          body.push_back({old.weights[size_t(v) * OJ + k], k});
       if (wp > 0.0)
         for (int c = 0; c < 4; ++c)
           if (rig.joints[v][c] != root && rig.weights[v][c] > 0.0f)
@@ -379,7 +389,8 @@ std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, 
   if (report.dropped_influences > 0)
     report.warnings.push_back(std::to_string(report.dropped_influences) +
                               " facial influences did not fit in the 4 slots per influence set of their vertex: "
-                              "dropped (the lightest first), their weight returned to '" + report.parent_joint + "'");
+                              "dropped (the lightest first), their weight returned to '" +
+                              report.parent_joint + "'");
   return rig_node;
 }
 
@@ -398,28 +409,34 @@ void bind_meshes(Model& m, int scene, const FaceScene& face, const FaceRig& rig,
     if (joint < 0) {
       std::vector<std::string> names = rig.joint_names;
       names.insert(names.end(), face.skin_joint_names.begin(), face.skin_joint_names.end());
-      throw Error(ExitCode::usage, face.path, field, "no joint named '" + joint_name + "' (joints: " + quoted_list(names) + ")");
+      throw Error(ExitCode::usage, face.path, field,
+                  "no joint named '" + joint_name + "' (joints: " + quoted_list(names) + ")");
     }
     std::vector<int> nodes;
     for (int n : scene_order(m))
-      if (m.nodes[size_t(n)].mesh >= 0 && m.meshes[size_t(m.nodes[size_t(n)].mesh)].name == mesh_name) nodes.push_back(n);
+      if (m.nodes[size_t(n)].mesh >= 0 && m.meshes[size_t(m.nodes[size_t(n)].mesh)].name == mesh_name)
+        nodes.push_back(n);
     if (nodes.empty()) {
       std::vector<std::string> names;
       for (const tinygltf::Mesh& me : m.meshes) names.push_back(me.name);
-      throw Error(ExitCode::usage, face.path, field, "no node of the scene uses a mesh named '" + mesh_name + "' (meshes: " +
-                                                         quoted_list(names) + ")");
+      throw Error(ExitCode::usage, face.path, field,
+                  "no node of the scene uses a mesh named '" + mesh_name + "' (meshes: " + quoted_list(names) + ")");
     }
     for (int n : nodes) {
       if (n == face.node || m.nodes[size_t(n)].mesh == m.nodes[size_t(face.node)].mesh)
         throw Error(ExitCode::usage, face.path, field, "'" + mesh_name + "' is the face mesh");
       if (m.nodes[size_t(n)].skin >= 0)
-        throw Error(ExitCode::usage, face.path, field, "'" + mesh_name + "' is skinned; only unskinned meshes can be bound rigidly");
+        throw Error(ExitCode::usage, face.path, field,
+                    "'" + mesh_name + "' is skinned; only unskinned meshes can be bound rigidly");
       const std::vector<int> parent = node_parents(m);
       for (int a = joint; a != -1; a = parent[size_t(a)])
-        if (a == n) throw Error(ExitCode::usage, face.path, field, "joint '" + joint_name + "' lies inside the node of '" + mesh_name + "'");
+        if (a == n)
+          throw Error(ExitCode::usage, face.path, field,
+                      "joint '" + joint_name + "' lies inside the node of '" + mesh_name + "'");
       const std::vector<glm::dmat4> world = world_matrices(m);
       const glm::dmat4 local = glm::inverse(world[size_t(joint)]) * world[size_t(n)];
-      for (tinygltf::Node& p : m.nodes) p.children.erase(std::remove(p.children.begin(), p.children.end(), n), p.children.end());
+      for (tinygltf::Node& p : m.nodes)
+        p.children.erase(std::remove(p.children.begin(), p.children.end(), n), p.children.end());
       for (tinygltf::Scene& s : m.scenes) s.nodes.erase(std::remove(s.nodes.begin(), s.nodes.end(), n), s.nodes.end());
       tinygltf::Node& nd = m.nodes[size_t(n)];
       nd.translation.clear();
@@ -445,24 +462,28 @@ void check_rig_write_options(const FaceScene& face, const std::vector<std::strin
   const Model& m = face.document->model;
   if (face.skin < 0 && !options.parent_joint.empty())
     throw Error(ExitCode::usage, face.path, "--parent-joint", "the face has no skin to add the facial joints to");
-  if (!options.parent_joint.empty() &&
-      std::find(face.skin_joint_names.begin(), face.skin_joint_names.end(), options.parent_joint) == face.skin_joint_names.end())
+  if (!options.parent_joint.empty() && std::find(face.skin_joint_names.begin(), face.skin_joint_names.end(),
+                                                 options.parent_joint) == face.skin_joint_names.end())
     throw Error(ExitCode::usage, face.path, "--parent-joint",
-                "the face's skin has no joint named '" + options.parent_joint + "' (joints: " + quoted_list(face.skin_joint_names) + ")");
+                "the face's skin has no joint named '" + options.parent_joint +
+                    "' (joints: " + quoted_list(face.skin_joint_names) + ")");
   for (const auto& [mesh_name, joint_name] : options.bind) {
     const std::string field = "--bind " + mesh_name + "=" + joint_name;
     std::vector<std::string> joints = rig_joint_names;
     joints.insert(joints.end(), face.skin_joint_names.begin(), face.skin_joint_names.end());
     if (std::find(joints.begin(), joints.end(), joint_name) == joints.end())
-      throw Error(ExitCode::usage, face.path, field, "no joint named '" + joint_name + "' (joints: " + quoted_list(joints) + ")");
+      throw Error(ExitCode::usage, face.path, field,
+                  "no joint named '" + joint_name + "' (joints: " + quoted_list(joints) + ")");
     bool used = false;
     for (int n : scene_order(m)) {
       const tinygltf::Node& nd = m.nodes[size_t(n)];
       if (nd.mesh < 0 || m.meshes[size_t(nd.mesh)].name != mesh_name) continue;
       used = true;
-      if (nd.mesh == face.mesh_index) throw Error(ExitCode::usage, face.path, field, "'" + mesh_name + "' is the face mesh");
+      if (nd.mesh == face.mesh_index)
+        throw Error(ExitCode::usage, face.path, field, "'" + mesh_name + "' is the face mesh");
       if (nd.skin >= 0)
-        throw Error(ExitCode::usage, face.path, field, "'" + mesh_name + "' is skinned; only unskinned meshes can be bound rigidly");
+        throw Error(ExitCode::usage, face.path, field,
+                    "'" + mesh_name + "' is skinned; only unskinned meshes can be bound rigidly");
     }
     if (!used) {
       std::vector<std::string> names;

@@ -41,8 +41,9 @@ SkinnedNode read_skinned_node(const Model& m, int node, const std::vector<glm::d
           if (w == 0.0) continue;
           const double j = jv.at(v, c);
           if (j >= double(J))
-            throw input_error(file, indexed("accessors", size_t(jit->second)),
-                              "joint " + std::to_string(size_t(j)) + " out of range (skin has " + std::to_string(J) + ")");
+            throw input_error(
+                file, indexed("accessors", size_t(jit->second)),
+                "joint " + std::to_string(size_t(j)) + " out of range (skin has " + std::to_string(J) + ")");
           s.weights[(begin + v) * J + size_t(j)] += float(w);
         }
     }
@@ -70,13 +71,15 @@ std::vector<glm::dmat4> inverse_bind_matrices(const Model& m, int skin, const st
   if (s.inverseBindMatrices < 0) return ibm;
   const AccessorValues v = read_accessor(m, s.inverseBindMatrices, {TINYGLTF_TYPE_MAT4}, file);
   if (v.count < s.joints.size())
-    throw input_error(file, indexed("skins", size_t(skin)) + ".inverseBindMatrices",
-                      "has " + std::to_string(v.count) + " matrices for " + std::to_string(s.joints.size()) + " joints");
+    throw input_error(
+        file, indexed("skins", size_t(skin)) + ".inverseBindMatrices",
+        "has " + std::to_string(v.count) + " matrices for " + std::to_string(s.joints.size()) + " joints");
   for (size_t j = 0; j < s.joints.size(); ++j)
     for (int c = 0; c < 16; ++c) {
       const double x = v.at(j, c);
       if (!std::isfinite(x))
-        throw input_error(file, indexed("skins", size_t(skin)) + ".inverseBindMatrices", "non-finite matrix of joint " + std::to_string(j));
+        throw input_error(file, indexed("skins", size_t(skin)) + ".inverseBindMatrices",
+                          "non-finite matrix of joint " + std::to_string(j));
       ibm[j][c / 4][c % 4] = x;
     }
   return ibm;
@@ -85,7 +88,8 @@ std::vector<glm::dmat4> inverse_bind_matrices(const Model& m, int skin, const st
 // A skinned face (a character rigged for the body) in its rest pose: every vertex of `g` (read in
 // mesh space) moved by the blend of its joints' world * inverse bind matrices (3.7.3.3; the
 // node's own transform is ignored). A vertex without weights gets the node's world transform.
-void pose_skinned_face(const Model& m, int node, const std::vector<glm::dmat4>& world, Geometry& g, const std::string& file) {
+void pose_skinned_face(const Model& m, int node, const std::vector<glm::dmat4>& world, Geometry& g,
+                       const std::string& file) {
   const int skin = m.nodes[size_t(node)].skin;
   const std::vector<int>& joints = m.skins[size_t(skin)].joints;
   const std::vector<glm::dmat4> ibm = inverse_bind_matrices(m, skin, file);
@@ -103,7 +107,8 @@ void pose_skinned_face(const Model& m, int node, const std::vector<glm::dmat4>& 
     blend = sum > 0.0 ? blend / sum : world[size_t(node)];
     const glm::dvec3 p(blend * glm::dvec4(glm::dvec3(g.mesh.positions[v]), 1.0));
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-      throw input_error(file, indexed("skins", size_t(skin)), "the skinned rest pose of vertex " + std::to_string(v) + " is not finite");
+      throw input_error(file, indexed("skins", size_t(skin)),
+                        "the skinned rest pose of vertex " + std::to_string(v) + " is not finite");
     g.mesh.positions[v] = glm::vec3(p);
     if (g.normals_from_file) {
       const glm::dvec3 n = glm::inverseTranspose(glm::dmat3(blend)) * glm::dvec3(g.mesh.normals[v]);
@@ -135,11 +140,13 @@ SkinnedMesh load_skinned(const std::string& path, uint32_t vertex_count) {
     out.mesh = std::move(s.geometry.mesh);
     out.weights = std::move(s.weights);
     read_joints(m, n.skin, out.joint_names, out.joint_parents);
-    for (int j : m.skins[size_t(n.skin)].joints) out.joint_positions.push_back(glm::vec3(glm::dvec3(world[size_t(j)][3])));
+    for (int j : m.skins[size_t(n.skin)].joints)
+      out.joint_positions.push_back(glm::vec3(glm::dvec3(world[size_t(j)][3])));
     return out;
   }
   if (seen.empty()) throw input_error(path, "skins", "no node with a mesh and a skin");
-  throw input_error(path, "meshes", "no skinned mesh with " + std::to_string(vertex_count) + " vertices (seen: " + seen + ")");
+  throw input_error(path, "meshes",
+                    "no skinned mesh with " + std::to_string(vertex_count) + " vertices (seen: " + seen + ")");
 }
 
 }  // namespace maskle

@@ -57,11 +57,16 @@ using namespace preview_detail;
 
 const char* expression_label(Expression e) {
   switch (e) {
-    case Expression::rest: return "rest";
-    case Expression::jaw_open: return "jaw open";
-    case Expression::lip_corners_up: return "lip corners up";
-    case Expression::brows_raised: return "brows raised";
-    case Expression::lips_apart: return "lips apart";
+    case Expression::rest:
+      return "rest";
+    case Expression::jaw_open:
+      return "jaw open";
+    case Expression::lip_corners_up:
+      return "lip corners up";
+    case Expression::brows_raised:
+      return "brows raised";
+    case Expression::lips_apart:
+      return "lips apart";
   }
   return "?";
 }
@@ -154,7 +159,8 @@ std::vector<glm::vec3> posed_positions(const SkinnedMesh& skin, const PreviewFra
   const glm::mat3 id(1.0f);
   bool jaw_drives_lower_lip = false;
   switch (e) {
-    case Expression::rest: break;
+    case Expression::rest:
+      break;
     case Expression::jaw_open:
       // About the character's left axis a positive angle moves points in front of the pivot down.
       set("jaw", axis_rotation(frame.left, glm::radians(14.0f) * amount), glm::vec3(0.0f));

@@ -49,8 +49,8 @@ int find_joint(const SkinnedMesh& skin, const std::string& name);  // -1 when th
 
 struct Camera {
   glm::vec3 centre{0.0f}, right{1, 0, 0}, up{0, 1, 0}, dir{0, 0, -1};  // dir: the viewing direction
-  float pixel = 1.0f;  // world size of a pixel
-  float back = 1.0f;   // rays start this far behind the centre plane
+  float pixel = 1.0f;                                                  // world size of a pixel
+  float back = 1.0f;                                                   // rays start this far behind the centre plane
   int width = 1, height = 1;
 
   glm::vec3 origin(float px, float py) const {  // pixel coordinates (0,0 top-left corner)

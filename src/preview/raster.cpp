@@ -29,7 +29,8 @@ namespace maskle {
 
 // ---- images ------------------------------------------------------------------------------------
 
-Image::Image(int w, int h, glm::u8vec3 fill) : width(w), height(h), rgb(size_t(std::max(w, 0)) * size_t(std::max(h, 0)) * 3) {
+Image::Image(int w, int h, glm::u8vec3 fill)
+    : width(w), height(h), rgb(size_t(std::max(w, 0)) * size_t(std::max(h, 0)) * 3) {
   for (size_t i = 0; i + 2 < rgb.size(); i += 3) {
     rgb[i] = fill.x;
     rgb[i + 1] = fill.y;
@@ -141,8 +142,10 @@ void draw_disc(Image& img, float cx, float cy, float radius, u8c fill, u8c outli
   for (int y = int(cy) - r; y <= int(cy) + r; ++y)
     for (int x = int(cx) - r; x <= int(cx) + r; ++x) {
       const float d = std::hypot(float(x) + 0.5f - cx, float(y) + 0.5f - cy);
-      if (d <= radius) img.set(x, y, fill);
-      else if (d <= radius + 1.2f) img.set(x, y, outline);
+      if (d <= radius)
+        img.set(x, y, fill);
+      else if (d <= radius + 1.2f)
+        img.set(x, y, outline);
     }
 }
 
@@ -150,11 +153,24 @@ namespace {
 
 // ---- colour maps (matplotlib's viridis and magma at nine stops, linearly interpolated) ---------
 
-const std::array<glm::vec3, 9> viridis_stops = {{{68, 1, 84}, {71, 45, 123}, {59, 82, 139}, {44, 114, 142},
-                                                 {33, 145, 140}, {40, 174, 128}, {94, 201, 98}, {173, 220, 48},
+const std::array<glm::vec3, 9> viridis_stops = {{{68, 1, 84},
+                                                 {71, 45, 123},
+                                                 {59, 82, 139},
+                                                 {44, 114, 142},
+                                                 {33, 145, 140},
+                                                 {40, 174, 128},
+                                                 {94, 201, 98},
+                                                 {173, 220, 48},
                                                  {253, 231, 37}}};
-const std::array<glm::vec3, 9> magma_stops = {{{0, 0, 4}, {28, 16, 68}, {79, 18, 123}, {129, 37, 129}, {181, 54, 122},
-                                               {229, 80, 100}, {251, 135, 97}, {254, 194, 135}, {252, 253, 191}}};
+const std::array<glm::vec3, 9> magma_stops = {{{0, 0, 4},
+                                               {28, 16, 68},
+                                               {79, 18, 123},
+                                               {129, 37, 129},
+                                               {181, 54, 122},
+                                               {229, 80, 100},
+                                               {251, 135, 97},
+                                               {254, 194, 135},
+                                               {252, 253, 191}}};
 
 }  // namespace
 

@@ -29,8 +29,14 @@ using namespace preview_detail;
 namespace {
 
 // The bones in compare.h order, with a colour each (rest first).
-const std::array<glm::vec3, 8> group_colours = {{{175, 175, 175}, {230, 60, 60}, {60, 120, 235}, {245, 160, 40},
-                                                 {250, 225, 70}, {80, 200, 90}, {40, 205, 205}, {200, 90, 225}}};
+const std::array<glm::vec3, 8> group_colours = {{{175, 175, 175},
+                                                 {230, 60, 60},
+                                                 {60, 120, 235},
+                                                 {245, 160, 40},
+                                                 {250, 225, 70},
+                                                 {80, 200, 90},
+                                                 {40, 205, 205},
+                                                 {200, 90, 225}}};
 
 std::string base_name(const std::string& path) {
   const size_t s = path.find_last_of('/');
@@ -146,7 +152,9 @@ void draw_mask(Image& view, const HitBuffer& hb, const MaskOverlay& mask, float 
 struct ProfileLine {
   glm::vec3 centre{0.0f};
   float half = 0.0f;
-  glm::vec3 at(float f, const PreviewFrame& frame) const { return centre + frame.up * (half * (1.0f - 2.0f * f)); }  // f 0 top
+  glm::vec3 at(float f, const PreviewFrame& frame) const {
+    return centre + frame.up * (half * (1.0f - 2.0f * f));
+  }  // f 0 top
 };
 
 ProfileLine profile_line(const SkinnedMesh& skin, const PreviewFrame& frame) {
@@ -231,9 +239,11 @@ void draw_colour_bar(Image& img, int x, int y, int w, int h, Colormap map) {
 Image render_preview_image(const SkinnedMesh& result, const SkinnedMesh* gold, const MaskOverlay* mask,
                            const PreviewOptions& options) {
   if (options.tile < 64 || options.tile > 1024)
-    throw Error(ExitCode::usage, "", "--tile", "the tile size must be 64..1024 pixels, got " + std::to_string(options.tile));
+    throw Error(ExitCode::usage, "", "--tile",
+                "the tile size must be 64..1024 pixels, got " + std::to_string(options.tile));
   if (options.columns < 2 || options.columns > 8)
-    throw Error(ExitCode::usage, "", "--columns", "the sheet must have 2..8 columns, got " + std::to_string(options.columns));
+    throw Error(ExitCode::usage, "", "--columns",
+                "the sheet must have 2..8 columns, got " + std::to_string(options.columns));
   const auto& facial = facial_bone_names();
   const auto profile_it = std::find(facial.begin(), facial.end(), options.profile_bone);
   if (profile_it == facial.end())
@@ -274,8 +284,8 @@ Image render_preview_image(const SkinnedMesh& result, const SkinnedMesh* gold, c
   // 1. The face shaded, the joints, the dominant bone, the fitted Maskle.
   {
     Section s;
-    s.title = "THE FACE: SHADED WITH THE JOINTS, DOMINANT BONE PER VERTEX" +
-              std::string(mask ? ", THE FITTED MASKLE" : "");
+    s.title =
+        "THE FACE: SHADED WITH THE JOINTS, DOMINANT BONE PER VERTEX" + std::string(mask ? ", THE FITTED MASKLE" : "");
     for (size_t b = 0; b < facial.size(); ++b) s.legend.emplace_back(facial[b], to_u8(group_colours[b + 1]));
     s.legend.emplace_back("rest", to_u8(group_colours[0]));
     for (const HitBuffer* hb : {&front, &tq}) {
@@ -288,7 +298,8 @@ Image render_preview_image(const SkinnedMesh& result, const SkinnedMesh* gold, c
       int best = 0;
       double best_w = -1.0;
       for (int c = 0; c < 8; ++c) {
-        const double w = b.x * rg[tri.x * 8 + unsigned(c)] + b.y * rg[tri.y * 8 + unsigned(c)] + b.z * rg[tri.z * 8 + unsigned(c)];
+        const double w =
+            b.x * rg[tri.x * 8 + unsigned(c)] + b.y * rg[tri.y * 8 + unsigned(c)] + b.z * rg[tri.z * 8 + unsigned(c)];
         if (w > best_w) best_w = w, best = c;
       }
       return group_colours[size_t(best)];
@@ -339,7 +350,8 @@ Image render_preview_image(const SkinnedMesh& result, const SkinnedMesh* gold, c
       posed.positions = posed_positions(result, frame, e, options.pose_amount);
       posed.triangles = result.mesh.triangles;
       const Scene sc(posed);
-      fronts.push_back(tile_of(shade_grey(cast_view(sc, front_cam), sc), std::string(expression_label(e)) + " - front", tile));
+      fronts.push_back(
+          tile_of(shade_grey(cast_view(sc, front_cam), sc), std::string(expression_label(e)) + " - front", tile));
       tqs.push_back(tile_of(shade_grey(cast_view(sc, tq_cam), sc), std::string(expression_label(e)) + " - 3/4", tile));
     }
     for (Cell& c : fronts) s.cells.push_back(std::move(c));
@@ -354,7 +366,8 @@ Image render_preview_image(const SkinnedMesh& result, const SkinnedMesh* gold, c
   // 4. With a gold: the error map and the weight profile.
   if (gold) {
     Section s;
-    s.title = "GOLD VS RESULT: LARGEST |GOLD - RESULT| OVER THE FACIAL BONES, WEIGHT PROFILE OF " + options.profile_bone;
+    s.title =
+        "GOLD VS RESULT: LARGEST |GOLD - RESULT| OVER THE FACIAL BONES, WEIGHT PROFILE OF " + options.profile_bone;
     s.colour_bar = int(Colormap::magma);
     s.colour_bar_label = "ERROR 0 .. 0.25";
     std::vector<float> err(nv, 0.0f);
