@@ -145,12 +145,12 @@ Maskle bake_from_face(const SkinnedMesh& gold, const MarkerIndices& markers, con
   return m;
 }
 
-Maskle bake_onto_template(const SkinnedMesh& gold, const FaceScene& gold_scene, const MarkerIndices& markers,
+Maskle bake_onto_template(const SkinnedMesh& gold, const TriMesh& gold_face, const MarkerIndices& markers,
                           const Maskle& templ, const FitOptions& fit_options, const std::string& gold_file) {
   const size_t nj = gold.joint_names.size();
   const int root = root_joint(gold, gold_file);
   // Fit the template with the pipeline; only its fitted vertices are used.
-  FitResult fit = fit_face(gold_scene.mesh, gold_scene.path, markers, templ, fit_options);
+  FitResult fit = fit_face(gold_face, gold_file, markers, templ, fit_options);
   Maskle m;
   m.name = templ.name;
   m.positions = fit.fitted_mask;

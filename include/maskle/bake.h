@@ -4,9 +4,10 @@
 #include <string>
 
 #include "maskle/fit.h"
-#include "maskle/gltf_io.h"
 #include "maskle/markers.h"
 #include "maskle/maskle_asset.h"
+#include "maskle/mesh.h"
+#include "maskle/rig.h"
 
 namespace maskle {
 
@@ -25,8 +26,9 @@ Maskle bake_from_face(const SkinnedMesh& gold, const MarkerIndices& markers, con
 
 // Fits `templ` onto the rigged face with the fit pipeline (fit_options) and samples the face's
 // weights onto the fitted mask's vertices (closest point, barycentric); joints become anchors on
-// the fitted mask. The result is in the gold face's frame.
-Maskle bake_onto_template(const SkinnedMesh& gold, const FaceScene& gold_scene, const MarkerIndices& markers,
+// the fitted mask. `gold_face` is the gold's mesh as the fit reads it (world space, with normals,
+// the same vertices as gold.mesh). The result is in the gold face's frame.
+Maskle bake_onto_template(const SkinnedMesh& gold, const TriMesh& gold_face, const MarkerIndices& markers,
                           const Maskle& templ, const FitOptions& fit_options, const std::string& gold_file);
 
 }  // namespace maskle

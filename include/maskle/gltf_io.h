@@ -1,4 +1,4 @@
-// glTF adapter (the only file that sees tinygltf is src/gltf_io.cpp): reads faces, Maskles and
+// glTF adapter (only the files of src/gltf/ see tinygltf): reads faces, Maskles and
 // skinned results into plain structs and writes the rigged face back, keeping everything else of
 // the input (other meshes, materials, textures, names, extras) as it was.
 #pragma once

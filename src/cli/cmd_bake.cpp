@@ -33,7 +33,7 @@ int run_bake(const BakeArgs& a) {
       throw input_error(a.gold, "meshes",
                         "the skinned mesh is not the largest triangle mesh; cannot bake onto a template");
     Maskle templ = load_maskle(a.maskle);
-    m = bake_onto_template(gold, scene, markers, templ,
+    m = bake_onto_template(gold, scene.mesh, markers, templ,
                            fit_options_for(a.method == "paper" ? Method::paper : Method::maskle), a.gold);
     if (a.name != BakeOptions{}.name) m.name = a.name;
   }

@@ -2,7 +2,7 @@
 // targets, so that its parser is instrumented (coverage for libFuzzer, ASan/UBSan checks) instead
 // of running uninstrumented inside libtinygltf.so. The definitions here take precedence over the
 // shared library's at link time; both come from the same header version (2.7.0). Images are
-// never decoded by maskle (gltf_io.cpp installs its own image loader and writer), so stb is off.
+// never decoded by maskle (src/gltf/ installs its own image loader and writer), so stb is off.
 #define TINYGLTF_IMPLEMENTATION
 #define TINYGLTF_NO_STB_IMAGE
 #define TINYGLTF_NO_STB_IMAGE_WRITE
