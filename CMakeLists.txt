@@ -35,6 +35,7 @@ add_library(maskle_core STATIC
   src/error.cpp
   src/file_util.cpp
   src/mesh.cpp
+  src/rig.cpp
   src/markers.cpp
   src/maskle_asset.cpp
   src/gltf/parse.cpp

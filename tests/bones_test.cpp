@@ -81,13 +81,9 @@ TEST(RecreateJoints, OnTheUnchangedMaskTheJointsAreWhereTheAnchorsWereMade) {
 TEST(RecreateJoints, ASimilarityOfTheMaskMovesTheJointsByTheSameSimilarity) {
   const AnchoredMask a = anchored_mask();
   const Maskle& m = a.maskle;
-  glm::mat4 t(1.0f);
-  t = glm::translate(t, glm::vec3(0.3f, -1.2f, 0.05f));
-  t = glm::rotate(t, 0.7f, glm::normalize(glm::vec3(0.3f, 1.0f, -0.2f)));
-  const float s = 1.35f;
-  t = glm::scale(t, glm::vec3(s));
-  std::vector<glm::vec3> moved;
-  for (const glm::vec3& p : m.positions) moved.push_back(glm::vec3(t * glm::vec4(p, 1.0f)));
+  const glm::mat4 t = test::similarity();
+  const float s = test::similarity_scale;
+  const std::vector<glm::vec3> moved = test::transformed(t, m.positions);
   // The size comes from the moved landmarks, as in the fit: s times the mask's own.
   const float size = mask_size(m, moved);
   EXPECT_NEAR(size, s * mask_size(m, m.positions), 1e-6f) << "the face size scales with the mask";

@@ -9,6 +9,8 @@
 #include <vector>
 
 #include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
 #include "maskle/mesh.h"
@@ -148,6 +150,21 @@ inline MarkerPoints canonical_markers() {
   p[eye_right_inner] = {-0.2f, 0.7f, 0.0f};
   p[eye_right_outer] = {-0.45f, 0.72f, -0.05f};
   return p;
+}
+
+// A fixed similarity (translation, rotation about a skew axis, uniform scale) for the tests that
+// move a mask or a face and expect results to follow.
+constexpr float similarity_scale = 1.35f;
+inline glm::mat4 similarity() {
+  glm::mat4 t(1.0f);
+  t = glm::translate(t, glm::vec3(0.3f, -1.2f, 0.05f));
+  t = glm::rotate(t, 0.7f, glm::normalize(glm::vec3(0.3f, 1.0f, -0.2f)));
+  return glm::scale(t, glm::vec3(similarity_scale));
+}
+inline std::vector<glm::vec3> transformed(const glm::mat4& t, const std::vector<glm::vec3>& points) {
+  std::vector<glm::vec3> out;
+  for (const glm::vec3& p : points) out.push_back(glm::vec3(t * glm::vec4(p, 1.0f)));
+  return out;
 }
 
 }  // namespace maskle::test

@@ -162,13 +162,9 @@ TEST(Anchor, FollowsARigidMotionAndUniformScaleOfTheMask) {
   const float size = 0.0659f;
   const std::vector<glm::vec3> joints = {
       {0.0f, 0.0275f, 0.0161f}, {0.03f, 0.0024f, 0.1708f}, {-0.0337f, 0.09f, 0.172f}, {0.0f, -0.015f, 0.14f}};
-  glm::mat4 m(1.0f);
-  m = glm::translate(m, glm::vec3(0.3f, -1.2f, 0.05f));
-  m = glm::rotate(m, 0.7f, glm::normalize(glm::vec3(0.3f, 1.0f, -0.2f)));
-  const float s = 1.35f;
-  m = glm::scale(m, glm::vec3(s));
-  std::vector<glm::vec3> moved;
-  for (const glm::vec3& p : g.positions) moved.push_back(glm::vec3(m * glm::vec4(p, 1.0f)));
+  const glm::mat4 m = test::similarity();
+  const float s = test::similarity_scale;
+  const std::vector<glm::vec3> moved = test::transformed(m, g.positions);
   for (const glm::vec3& j : joints) {
     const JointAnchor a = make_anchor(j, g.positions, g.triangles, size);
     const glm::vec3 expected(m * glm::vec4(j, 1.0f));

@@ -34,4 +34,8 @@ struct SkinnedMesh {
   std::vector<float> weights;              // #V x #J, as stored (not renormalised)
 };
 
+// The rig as a skinned mesh with dense weights (#V x #J, each vertex's four influences summed into
+// their joints' columns): what compare and the preview read, without a round trip through a file.
+SkinnedMesh skinned_mesh(const TriMesh& mesh, const FaceRig& rig);
+
 }  // namespace maskle

@@ -131,6 +131,20 @@ std::vector<std::string> decode_compressed(Model& m, const std::string& file, co
 // ---- node.cpp: node hierarchy and transforms (3.5.2, 3.5.3) -------------------------------------
 
 std::vector<int> node_parents(const Model& m);
+// Calls visit(n) for every node reachable from a node without a parent (`parent` as from
+// node_parents), each node after its parent. Nodes on a cycle are never visited.
+template <class Visit>
+void visit_from_roots(const Model& m, const std::vector<int>& parent, Visit&& visit) {
+  std::vector<int> stack;
+  for (size_t i = 0; i < m.nodes.size(); ++i)
+    if (parent[i] == -1) stack.push_back(int(i));
+  while (!stack.empty()) {
+    const int n = stack.back();
+    stack.pop_back();
+    visit(n);
+    for (int c : m.nodes[size_t(n)].children) stack.push_back(c);
+  }
+}
 bool has_local_transform(const tinygltf::Node& n);
 std::vector<glm::dmat4> world_matrices(const Model& m);
 int active_scene(const Model& m);

@@ -46,17 +46,11 @@ bool has_local_transform(const tinygltf::Node& n) { return local_matrix(n) != gl
 // World matrix of every node (the hierarchy was checked to be a forest).
 std::vector<glm::dmat4> world_matrices(const Model& m) {
   std::vector<glm::dmat4> world(m.nodes.size(), glm::dmat4(1.0));
-  std::vector<int> parent = node_parents(m);
-  std::vector<int> stack;
-  for (size_t i = 0; i < m.nodes.size(); ++i)
-    if (parent[i] == -1) stack.push_back(int(i));
-  while (!stack.empty()) {
-    int n = stack.back();
-    stack.pop_back();
+  const std::vector<int> parent = node_parents(m);
+  visit_from_roots(m, parent, [&](int n) {
     const glm::dmat4 p = parent[size_t(n)] == -1 ? glm::dmat4(1.0) : world[size_t(parent[size_t(n)])];
     world[size_t(n)] = p * local_matrix(m.nodes[size_t(n)]);
-    for (int c : m.nodes[size_t(n)].children) stack.push_back(c);
-  }
+  });
   return world;
 }
 

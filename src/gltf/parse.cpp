@@ -63,15 +63,7 @@ void check_structure(const Model& m, const std::string& file) {
   }
   // Every node must be reachable from a parentless node, otherwise it sits on a cycle.
   std::vector<bool> reached(m.nodes.size(), false);
-  std::vector<int> stack;
-  for (size_t i = 0; i < m.nodes.size(); ++i)
-    if (parent[i] == -1) stack.push_back(int(i));
-  while (!stack.empty()) {
-    int n = stack.back();
-    stack.pop_back();
-    reached[size_t(n)] = true;
-    for (int c : m.nodes[size_t(n)].children) stack.push_back(c);
-  }
+  visit_from_roots(m, parent, [&](int n) { reached[size_t(n)] = true; });
   for (size_t i = 0; i < m.nodes.size(); ++i)
     if (!reached[i]) throw input_error(file, indexed("nodes", i), "is part of a cycle in the node hierarchy");
   for (size_t s = 0; s < m.scenes.size(); ++s)

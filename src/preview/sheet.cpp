@@ -449,21 +449,7 @@ void render_preview(const SkinnedMesh& result, const SkinnedMesh* gold, const Ma
   write_png(render_preview_image(result, gold, mask, options), png_path);
 }
 
-SkinnedMesh skinned_from_fit(const FaceScene& face, const FitResult& fit) {
-  SkinnedMesh s;
-  s.mesh = face.mesh;
-  s.joint_names = fit.rig.joint_names;
-  s.joint_parents = fit.rig.joint_parents;
-  s.joint_positions = fit.rig.joint_positions;
-  const size_t nj = s.joint_names.size(), nv = s.mesh.positions.size();
-  s.weights.assign(nv * nj, 0.0f);
-  for (size_t v = 0; v < nv && v < fit.rig.joints.size() && v < fit.rig.weights.size(); ++v)
-    for (int k = 0; k < 4; ++k) {
-      const size_t j = fit.rig.joints[v][k];
-      if (j < nj) s.weights[v * nj + j] += fit.rig.weights[v][k];
-    }
-  return s;
-}
+SkinnedMesh skinned_from_fit(const FaceScene& face, const FitResult& fit) { return skinned_mesh(face.mesh, fit.rig); }
 
 std::string write_fit_preview(const FaceScene& face, const FitResult& fit, const Maskle& maskle, const std::string& dir,
                               PreviewOptions options) {
