@@ -98,6 +98,7 @@ add_library(maskle_preview STATIC
   src/preview/render.cpp
   src/preview/pose.cpp
   src/preview/sheet.cpp
+  src/preview/markers.cpp
 )
 add_library(maskle::preview ALIAS maskle_preview)
 target_link_libraries(maskle_preview PUBLIC maskle::core PRIVATE TBB::tbb)
@@ -117,6 +118,7 @@ add_executable(maskle
   src/cli/cmd_bake.cpp
   src/cli/cmd_batch.cpp
   src/cli/cmd_preview.cpp
+  src/cli/cmd_markers.cpp
 )
 target_link_libraries(maskle PRIVATE maskle::batch maskle::preview maskle::core CLI11::CLI11
                       nlohmann_json::nlohmann_json)

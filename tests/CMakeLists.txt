@@ -63,6 +63,8 @@ set_tests_properties(e2e_robust PROPERTIES TIMEOUT 600)
 # Compressed input: the example face re-encoded by gltf-transform (Draco, meshopt), fitted, validated, compared.
 add_test(NAME e2e_codec COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/codec_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_codec PROPERTIES TIMEOUT 600)
+add_test(NAME e2e_markers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/markers_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e_markers PROPERTIES TIMEOUT 600)
 # The scripts find the benchmark cases through the environment (tests/e2e/lib.sh).
-set_tests_properties(e2e_cli e2e_clients e2e_batch e2e_robust e2e_codec PROPERTIES
+set_tests_properties(e2e_cli e2e_clients e2e_batch e2e_robust e2e_codec e2e_markers PROPERTIES
                      ENVIRONMENT "MASKLE_BENCH_DIR=${MASKLE_BENCH_DIR}")

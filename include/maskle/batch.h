@@ -13,8 +13,9 @@
 
 namespace maskle {
 
-// One character of a manifest. Paths are resolved against the manifest's directory; `maskle` and
-// `gold` may be empty (the default Maskle; no scoring).
+// One character of a manifest. Paths are resolved against the manifest's directory; `markers`,
+// `maskle` and `gold` may be empty (markers found automatically with find_markers; the default
+// Maskle; no scoring).
 struct BatchEntry {
   std::string name, face, markers, maskle, output, gold;
 };
@@ -24,12 +25,12 @@ struct Manifest {
   std::vector<BatchEntry> entries;  // in manifest order
 };
 
-// {"characters": [{"name", "face", "markers", "maskle"?, "output", "gold"?}, ...]}. Throws
+// {"characters": [{"name", "face", "markers"?, "maskle"?, "output", "gold"?}, ...]}. Throws
 // Error(input, file, "characters[3].face") for syntax errors, missing or non-string fields, unknown
 // fields, duplicate names or outputs, an output that is another entry's input. `base_dir` is prepended to relative
 // paths ("" keeps them).
 Manifest parse_manifest_json(const std::string& text, const std::string& file, const std::string& base_dir);
-// CSV: a header row naming the columns (name, face, markers, output required; maskle, gold
+// CSV: a header row naming the columns (name, face, output required; markers, maskle, gold
 // optional; any order), one row per character, empty cells for absent optional values, RFC 4180
 // double quotes. Errors name "line N" and the column, e.g. Error(input, file, "line 4: face").
 Manifest parse_manifest_csv(const std::string& text, const std::string& file, const std::string& base_dir);
@@ -68,6 +69,8 @@ struct BatchItem {
   std::string reason;  // one line; empty when ok
   int exit_code = 0;   // the code `maskle fit`/`compare` would have exited with
   unsigned vertices = 0;
+  bool markers_found = false;  // the entry has no markers: found automatically (find_markers)
+  MarkerIndices found_markers{};
   std::vector<std::pair<std::string, double>> stages;  // stage name -> seconds, in order
   double total_seconds = 0.0;
   bool has_score = false;

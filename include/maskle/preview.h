@@ -6,6 +6,7 @@
 // PNG (stb_image_write is seen only by src/preview/raster.cpp). Images are byte-identical across runs and
 // thread counts: each pixel is computed from its own ray only, rows in parallel.
 #pragma once
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -103,6 +104,18 @@ void write_png(const Image& image, const std::string& path);
 // render_preview_image + write_png.
 void render_preview(const SkinnedMesh& result, const SkinnedMesh* gold, const MaskOverlay* mask,
                     const PreviewOptions& options, const std::string& png_path);
+
+// `maskle markers --preview FILE.png`: the face shaded, front and three-quarter (each view
+// 2 x options.tile pixels square), framed on the markers and oriented by their face frame, each
+// marker a disc (coloured by its confidence when given: green >= 0.5, amber >= 0.2, red below;
+// hollow where the face hides it) with its name beside it. Error(input, options.result_file,
+// "meshes") for a face without triangles; write_marker_preview: Error(output, png_path) when it
+// cannot write.
+Image render_marker_preview(const TriMesh& face, const MarkerPoints& points,
+                            const std::array<float, marker_count>* confidence, const PreviewOptions& options);
+void write_marker_preview(const TriMesh& face, const MarkerPoints& points,
+                          const std::array<float, marker_count>* confidence, const PreviewOptions& options,
+                          const std::string& png_path);
 
 // The skin of a fit as it is written (the face's vertices, the rig's joints and finished weights).
 SkinnedMesh skinned_from_fit(const FaceScene& face, const FitResult& fit);

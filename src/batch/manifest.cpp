@@ -26,7 +26,8 @@ using json = nlohmann::ordered_json;
 
 const char* const kFields[] = {"name", "face", "markers", "maskle", "output", "gold"};
 
-bool required_field(const std::string& f) { return f != "maskle" && f != "gold"; }
+// markers, maskle and gold may be left out: markers found automatically, the default Maskle, no score.
+bool required_field(const std::string& f) { return f != "markers" && f != "maskle" && f != "gold"; }
 
 std::string resolve(const std::string& base_dir, const std::string& p) {
   if (p.empty() || p[0] == '/' || base_dir.empty()) return p;

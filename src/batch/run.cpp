@@ -18,6 +18,7 @@
 #include "maskle/compare.h"
 #include "maskle/error.h"
 #include "maskle/file_util.h"
+#include "maskle/find_markers.h"
 #include "maskle/gltf_io.h"
 #include "maskle/markers.h"
 
@@ -93,10 +94,20 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
         if (!in->empty() && same_file(*in, e.output))
           throw Error(ExitCode::usage, e.output, "output", "the output path is one of the inputs");
       FaceScene face = load_face(e.face);
-      MarkerIndices markers = load_markers(e.markers, uint32_t(face.mesh.positions.size()));
       item.vertices = unsigned(face.mesh.positions.size());
       item.warnings = face.warnings;
-      item.stages.emplace_back("load", seconds_since(t0));
+      MarkerIndices markers;
+      if (!e.markers.empty()) {
+        markers = load_markers(e.markers, uint32_t(face.mesh.positions.size()));
+        item.stages.emplace_back("load", seconds_since(t0));
+      } else {
+        item.stages.emplace_back("load", seconds_since(t0));
+        const auto ts = std::chrono::steady_clock::now();
+        markers = find_markers(face.mesh, *maskle, face.path).markers;
+        item.markers_found = true;
+        item.found_markers = markers;
+        item.stages.emplace_back("markers", seconds_since(ts));
+      }
       FitResult r = fit_face(face.mesh, face.path, markers, *maskle, fit_options);
       for (const StageReport& s : r.stages) item.stages.emplace_back(s.name, s.seconds);
       item.warnings.insert(item.warnings.end(), r.warnings.begin(), r.warnings.end());

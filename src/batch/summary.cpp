@@ -67,6 +67,11 @@ std::string summary_to_json(const BatchSummary& s) {
     c["exit_code"] = i.exit_code;
     c["face"] = i.entry.face;
     c["markers"] = i.entry.markers;
+    if (i.markers_found) {
+      json found;
+      for (int k = 0; k < marker_count; ++k) found[marker_names()[size_t(k)]] = i.found_markers[size_t(k)];
+      c["markers_found"] = found;
+    }
     c["maskle"] = i.entry.maskle;
     c["output"] = i.entry.output;
     c["gold"] = i.entry.gold.empty() ? json(nullptr) : json(i.entry.gold);
@@ -128,6 +133,12 @@ BatchSummary parse_summary(const std::string& text, const std::string& file) {
       i.exit_code = get(c, "exit_code", at).get<int>();
       i.entry.face = get(c, "face", at).get<std::string>();
       i.entry.markers = get(c, "markers", at).get<std::string>();
+      if (c.contains("markers_found")) {
+        i.markers_found = true;
+        for (int k = 0; k < marker_count; ++k)
+          i.found_markers[size_t(k)] =
+              get(c["markers_found"], marker_names()[size_t(k)], at + "markers_found.").get<uint32_t>();
+      }
       i.entry.maskle = get(c, "maskle", at).get<std::string>();
       i.entry.output = get(c, "output", at).get<std::string>();
       const json& gold = get(c, "gold", at);

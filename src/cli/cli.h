@@ -6,7 +6,9 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "maskle/find_markers.h"
 #include "maskle/fit.h"
+#include "maskle/gltf_io.h"
 
 namespace maskle::cli {
 
@@ -20,6 +22,17 @@ Command add_compare(CLI::App& root);
 Command add_bake(CLI::App& root);
 Command add_batch(CLI::App& root);
 Command add_preview(CLI::App& root);
+Command add_markers(CLI::App& root);
+
+// The automatic marker search as `maskle markers` and `maskle fit` without -m run it: inside a
+// "markers" stage (its counts: the search's measures and the lowest confidence). Throws
+// Error(fit) when no face is found (find_markers.h).
+MarkerSearch search_markers(const FaceScene& face, const Maskle& maskle, std::vector<StageReport>& stages,
+                            const Progress& progress);
+// The markers found (vertex, position, confidence), the search's measures, for --report.
+nlohmann::ordered_json marker_search_json(const MarkerSearch& search);
+// One line on stderr for -v: "markers found: name=vertex (confidence) ...".
+void print_marker_search(const MarkerSearch& search);
 
 // The bundled default Maskle: $MASKLE_MASKLES/default.glb, then maskles/ next to the executable,
 // then ../share/maskle/maskles/ (installed), then the source tree. Throws Error(input) if none.

@@ -70,7 +70,7 @@ int run_fit(const FitArgs& a) {
   auto threads = limit_threads(a.threads);
   if (same_file(a.input, a.output))
     throw Error(ExitCode::usage, a.output, "--output", "the output path is the input; choose another file");
-  if (same_file(a.markers, a.output) || (!a.maskle.empty() && same_file(a.maskle, a.output)))
+  if ((!a.markers.empty() && same_file(a.markers, a.output)) || (!a.maskle.empty() && same_file(a.maskle, a.output)))
     throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs; choose another file");
   RigWriteOptions write_options;
   write_options.parent_joint = a.parent_joint;
@@ -105,7 +105,7 @@ int run_fit(const FitArgs& a) {
     lo.mesh_name = a.mesh;
     lo.node_name = a.node;
     face = load_face(a.input, lo);
-    markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
+    if (!a.markers.empty()) markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
     maskle = load_maskle(maskle_path);
     check_rig_write_options(face, maskle.joint_names, write_options);
     st.count("vertices", double(face.mesh.positions.size()));
@@ -115,13 +115,21 @@ int run_fit(const FitArgs& a) {
     st.count("maskle_triangles", double(maskle.triangles.size()));
     st.count("joints", double(maskle.joint_count()));
   }
+  MarkerSearch search;
+  if (a.markers.empty()) {
+    search = search_markers(face, maskle, stages, progress);
+    markers = search.markers;
+  }
   const nlohmann::ordered_json settings = settings_json(a, options);
   if (a.verbose) {
     std::fprintf(stderr, "maskle fit: input %s (mesh '%s', node %d), markers %s, maskle %s\n", a.input.c_str(),
-                 face.mesh_name.c_str(), face.node, a.markers.c_str(), maskle_path.c_str());
+                 face.mesh_name.c_str(), face.node, a.markers.empty() ? "found automatically" : a.markers.c_str(),
+                 maskle_path.c_str());
+    if (a.markers.empty()) print_marker_search(search);
     std::fprintf(stderr, "settings: %s\n", settings_line(settings).c_str());
   }
   for (const std::string& w : face.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
+  for (const std::string& w : search.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
 
   FitResult result = fit_face(face.mesh, face.path, markers, maskle, options, progress);
   stages.insert(stages.end(), result.stages.begin(), result.stages.end());
@@ -153,7 +161,12 @@ int run_fit(const FitArgs& a) {
     nlohmann::ordered_json doc;
     doc["maskle_version"] = MASKLE_VERSION;
     doc["input"] = a.input;
-    doc["markers"] = a.markers;
+    if (a.markers.empty()) {
+      doc["markers"] = nullptr;
+      doc["marker_search"] = marker_search_json(search);
+    } else {
+      doc["markers"] = a.markers;
+    }
     doc["maskle"] = maskle_path;
     doc["output"] = a.output;
     doc["settings"] = settings;
@@ -193,8 +206,8 @@ Command add_fit(CLI::App& root) {
   CLI::App* c = root.add_subcommand(
       "fit", "Rig a face: place, shrink and fit the Maskle, transfer its weights, write a skinned glTF");
   c->add_option("-i,--input", args->input, "Face to rig (.glb or .gltf)")->required()->group("Input");
-  c->add_option("-m,--markers", args->markers, "Markers JSON: ten vertex indices (docs/formats.md)")
-      ->required()
+  c->add_option("-m,--markers", args->markers,
+                "Markers JSON: ten vertex indices (docs/formats.md); default: found automatically (maskle markers)")
       ->group("Input");
   c->add_option("--maskle", args->maskle, "Maskle (.glb/.gltf); default: the bundled maskles/default.glb")
       ->group("Input");

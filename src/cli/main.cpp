@@ -100,8 +100,8 @@ int main(int argc, char** argv) {
                "6 a batch character failed"};
   app.require_subcommand(1);
   app.set_version_flag("--version", MASKLE_VERSION);
-  std::vector<cli::Command> commands = {cli::add_fit(app), cli::add_compare(app), cli::add_bake(app),
-                                        cli::add_batch(app), cli::add_preview(app)};
+  std::vector<cli::Command> commands = {cli::add_fit(app),   cli::add_compare(app), cli::add_bake(app),
+                                        cli::add_batch(app), cli::add_preview(app), cli::add_markers(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -32,6 +32,7 @@ void fill_rect(Image& img, int x0, int y0, int w, int h, u8c c);
 void blit(Image& dst, const Image& src, int x0, int y0);
 
 constexpr int glyph_advance = 6;  // 5 columns + 1 space, times the scale
+constexpr int label_band = 14;    // the height of a tile's or a sheet's label band, pixels
 
 // Draws `text` with its top-left corner at (x, y); returns the x after the last character.
 int draw_text(Image& img, int x, int y, const std::string& text, u8c c, int scale = 1);

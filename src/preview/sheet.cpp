@@ -49,8 +49,6 @@ std::string fmt(const char* format, double v) {
   return buf;
 }
 
-constexpr int label_band = 14;
-
 struct Cell {
   Image image;  // span * tile wide, tile high
   int span = 1;

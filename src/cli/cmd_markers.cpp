@@ -1,0 +1,151 @@
+// maskle markers: the ten markers found on a face without a person (find_markers), written in the
+// markers format so that a person can check or edit them; and the pieces `fit` without -m shares.
+#include <cstdio>
+
+#include "cli.h"
+#include "maskle/error.h"
+#include "maskle/file_util.h"
+#include "maskle/gltf_io.h"
+#include "maskle/preview.h"
+
+namespace maskle::cli {
+
+MarkerSearch search_markers(const FaceScene& face, const Maskle& maskle, std::vector<StageReport>& stages,
+                            const Progress& progress) {
+  StageTimer st(stages, progress, "markers");
+  MarkerSearch s = find_markers(face.mesh, maskle, face.path);
+  float lowest = 1.0f;
+  for (float c : s.confidence) lowest = std::min(lowest, c);
+  for (const auto& [name, value] : s.counts) st.count(name, value);
+  st.count("min_confidence", lowest);
+  return s;
+}
+
+nlohmann::ordered_json marker_search_json(const MarkerSearch& s) {
+  nlohmann::ordered_json j;
+  nlohmann::ordered_json markers;
+  for (int k = 0; k < marker_count; ++k) {
+    const glm::vec3& p = s.points[size_t(k)];
+    markers[marker_names()[size_t(k)]] = {
+        {"vertex", s.markers[size_t(k)]}, {"position", {p.x, p.y, p.z}}, {"confidence", s.confidence[size_t(k)]}};
+  }
+  j["markers"] = markers;
+  j["residual_face_units"] = s.residual;
+  j["unmatched_fraction"] = s.unmatched;
+  j["face_size"] = s.face_size;
+  nlohmann::ordered_json axes;
+  const char* names[] = {"left", "up", "front"};
+  for (int c = 0; c < 3; ++c) axes[names[c]] = {s.orientation[c].x, s.orientation[c].y, s.orientation[c].z};
+  j["axes"] = axes;
+  j["hypotheses"] = s.hypotheses;
+  j["warnings"] = s.warnings;
+  return j;
+}
+
+void print_marker_search(const MarkerSearch& s) {
+  std::string line = "markers found:";
+  for (int k = 0; k < marker_count; ++k) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, " %s=%u (%.2f)", marker_names()[size_t(k)], s.markers[size_t(k)],
+                  double(s.confidence[size_t(k)]));
+    line += buf;
+  }
+  std::fprintf(stderr, "%s\n", line.c_str());
+}
+
+namespace {
+
+struct MarkersArgs {
+  std::string input, output, maskle, mesh, node, report, preview;
+  int threads = 0;
+  bool verbose = false, quiet = false;
+};
+
+int run_markers(const MarkersArgs& a) {
+  auto threads = limit_threads(a.threads);
+  if (same_file(a.input, a.output) || (!a.maskle.empty() && same_file(a.maskle, a.output)))
+    throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs; choose another file");
+  if (!a.preview.empty() && (same_file(a.input, a.preview) || a.preview == a.output))
+    throw Error(ExitCode::usage, a.preview, "--preview", "the preview path is the input or the output");
+  const std::string maskle_path = a.maskle.empty() ? default_maskle_path() : a.maskle;
+  std::vector<StageReport> stages;
+  const Progress progress = terminal_progress(!a.quiet && !a.verbose);
+  const auto t0 = std::chrono::steady_clock::now();
+  FaceScene face;
+  Maskle maskle;
+  {
+    StageTimer st(stages, progress, "load");
+    FaceLoadOptions lo;
+    lo.mesh_name = a.mesh;
+    lo.node_name = a.node;
+    face = load_face(a.input, lo);
+    maskle = load_maskle(maskle_path);
+    st.count("vertices", double(face.mesh.positions.size()));
+    st.count("triangles", double(face.mesh.triangles.size()));
+  }
+  for (const std::string& w : face.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
+  const MarkerSearch s = search_markers(face, maskle, stages, progress);
+  for (const std::string& w : s.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
+  {
+    StageTimer st(stages, progress, "write");
+    write_file_atomic(a.output, markers_to_json(s.markers));
+    if (!a.preview.empty()) {
+      PreviewOptions po;
+      po.result_file = a.input;
+      write_marker_preview(face.mesh, s.points, &s.confidence, po, a.preview);
+    }
+  }
+  const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (a.verbose) {
+    std::fprintf(stderr, "maskle markers: input %s (mesh '%s', node %d), template %s\n", a.input.c_str(),
+                 face.mesh_name.c_str(), face.node, maskle_path.c_str());
+    print_marker_search(s);
+    print_stages(stages);
+    std::fprintf(stderr, "total: %.3f s\n", total);
+  }
+  if (!a.report.empty()) {
+    nlohmann::ordered_json doc;
+    doc["maskle_version"] = MASKLE_VERSION;
+    doc["input"] = a.input;
+    doc["maskle"] = maskle_path;
+    doc["output"] = a.output;
+    doc["marker_search"] = marker_search_json(s);
+    doc["stages"] = stages_json(stages);
+    doc["total_seconds"] = total;
+    write_json(a.report, doc);
+  }
+  return 0;
+}
+
+}  // namespace
+
+Command add_markers(CLI::App& root) {
+  auto args = std::make_shared<MarkersArgs>();
+  const MarkerSearchOptions d;
+  CLI::App* c = root.add_subcommand(
+      "markers", "Find the ten markers on a face automatically and write them as markers JSON (docs/formats.md)");
+  c->add_option("-i,--input", args->input, "Face (.glb or .gltf)")->required()->group("Input");
+  c->add_option("--maskle", args->maskle,
+                "Maskle whose mask and landmarks are the template; default: the bundled maskles/default.glb")
+      ->group("Input");
+  CLI::Option* mesh =
+      c->add_option("--mesh", args->mesh, "Name of the face mesh; default: the largest triangle mesh")->group("Input");
+  c->add_option("--node", args->node, "Name of the face's node (instead of --mesh)")->excludes(mesh)->group("Input");
+  c->add_option("-o,--output", args->output, "Markers JSON to write")->required()->group("Output");
+  c->add_option("--preview", args->preview,
+                "Write this PNG: the face front and three-quarter with the markers labelled")
+      ->group("Output");
+  c->add_option("--report", args->report,
+                "Write the markers with their confidence, the search's measures and times as JSON (a face is "
+                "refused, exit 3, when a marker's confidence is below " +
+                    number_text(d.min_confidence) + ")")
+      ->group("Output");
+  c->add_flag("-v,--verbose", args->verbose, "Print the markers found and one line per stage")->group("Output");
+  c->add_flag("-q,--quiet", args->quiet, "No progress line")->group("Output");
+  c->add_option("-j,--threads", args->threads, "Worker threads (default: all cores); results do not depend on it")
+      ->check(CLI::Range(0, 4096))
+      ->group("Performance");
+  return {c, [args]() { return run_markers(*args); }};
+}
+
+}  // namespace maskle::cli
