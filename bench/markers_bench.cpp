@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
   std::string cases = std::string(bench_env ? bench_env : MASKLE_SOURCE_DIR "/../shared/bench") + "/cases";
   std::string maskles = MASKLE_SOURCE_DIR "/maskles";
   std::vector<std::string> extra, only;
-  bool fit = true, variants = true;
+  bool fit = true, variants = true, dump = false;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--cases" && i + 1 < argc)
@@ -93,11 +93,13 @@ int main(int argc, char** argv) {
       fit = false;
     else if (a == "--no-variants")
       variants = false;
+    else if (a == "--dump")
+      dump = true;
     else {
-      std::fprintf(
-          stderr,
-          "usage: %s [--cases DIR] [--maskles DIR] [--extra DIR]... [--only NAME]... [--no-fit] [--no-variants]\n",
-          argv[0]);
+      std::fprintf(stderr,
+                   "usage: %s [--cases DIR] [--maskles DIR] [--extra DIR]... [--only NAME]... [--no-fit] "
+                   "[--no-variants] [--dump]\n",
+                   argv[0]);
       return 1;
     }
   }
@@ -156,6 +158,19 @@ int main(int argc, char** argv) {
         if (err[k] > err[worst]) worst = k;
         minc = std::min(minc, ms.confidence[k]);
         all_pct.push_back(100.0 * err[k] / eye);
+      }
+      if (dump) {
+        // Per marker: given and found position in the given markers' face frame (mm of the face as given).
+        MarkerPoints gp;
+        for (int k = 0; k < marker_count; ++k) gp[k] = face.mesh.positions[given[k]];
+        const FaceFrame ff = face_frame(gp);
+        for (int k = 0; k < marker_count; ++k) {
+          const glm::vec3 a = gp[k] - ff.origin, b = ms.points[k] - ff.origin;
+          const float s = 1000.0f / v.unit;
+          std::printf("  %-18s given %7.2f %7.2f %7.2f  found %7.2f %7.2f %7.2f  conf %.2f\n", marker_names()[k],
+                      s * glm::dot(a, ff.x), s * glm::dot(a, ff.y), s * glm::dot(a, ff.z), s * glm::dot(b, ff.x),
+                      s * glm::dot(b, ff.y), s * glm::dot(b, ff.z), ms.confidence[k]);
+        }
       }
       std::vector<double> sorted = err;
       std::sort(sorted.begin(), sorted.end());
