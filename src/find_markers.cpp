@@ -193,6 +193,96 @@ Fit icp(const std::vector<glm::vec3>& sp, const std::vector<glm::vec3>& sn, Pose
   return f;
 }
 
+// Geodesic distance along the mask's edges from vertex `from` (Dijkstra).
+std::vector<float> edge_distances(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3>& tris, uint32_t from) {
+  std::vector<std::vector<uint32_t>> adj(p.size());
+  for (const glm::uvec3& t : tris)
+    for (int e = 0; e < 3; ++e) {
+      adj[t[e]].push_back(t[(e + 1) % 3]);
+      adj[t[(e + 1) % 3]].push_back(t[e]);
+    }
+  std::vector<float> d(p.size(), std::numeric_limits<float>::infinity());
+  std::vector<std::pair<float, uint32_t>> heap{{0.0f, from}};
+  d[from] = 0.0f;
+  auto cmp = [](const std::pair<float, uint32_t>& a, const std::pair<float, uint32_t>& b) { return a.first > b.first; };
+  while (!heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end(), cmp);
+    const auto [dv, v] = heap.back();
+    heap.pop_back();
+    if (dv > d[v]) continue;
+    for (uint32_t u : adj[v]) {
+      const float du = dv + glm::length(p[u] - p[v]);
+      if (du < d[u]) {
+        d[u] = du;
+        heap.emplace_back(du, u);
+        std::push_heap(heap.begin(), heap.end(), cmp);
+      }
+    }
+  }
+  return d;
+}
+
+// A rigid motion of the lower face in the sagittal plane (rotation about `left`, shift along
+// `up` and `front`): the jaw opening. x -> rotation * x + translation, world space.
+struct Motion {
+  glm::mat3 rotation{1.0f};
+  glm::vec3 translation{0.0f};
+  glm::vec3 apply(const glm::vec3& p) const { return rotation * p + translation; }
+};
+
+// ICP of the posed lower-face samples `xp` (normals `xn`) under a sagittal motion; the match
+// radius shrinks from d0 to d1 (S units).
+Motion jaw_icp(const std::vector<glm::vec3>& xp, const std::vector<glm::vec3>& xn, const Target& target, float S,
+               const glm::vec3& left, const glm::vec3& up, const glm::vec3& front, int iterations, float d0, float d1) {
+  Motion mo;
+  Pose id;
+  std::vector<Match> m;
+  std::vector<glm::vec3> xs, ns, qs;
+  std::vector<std::pair<float, uint32_t>> order;
+  for (int it = 0; it < iterations; ++it) {
+    const float t = iterations > 1 ? float(it) / float(iterations - 1) : 1.0f;
+    const float dmax = d0 + (d1 - d0) * t;
+    xs.resize(xp.size());
+    ns.resize(xp.size());
+    for (size_t i = 0; i < xp.size(); ++i) {
+      xs[i] = mo.apply(xp[i]);
+      ns[i] = mo.rotation * xn[i];
+    }
+    match_samples(xs, ns, id, target, S, dmax, 0.3f + 0.3f * t, m);
+    order.clear();
+    for (uint32_t i = 0; i < m.size(); ++i)
+      if (m[i].distance >= 0.0f) order.emplace_back(m[i].distance, i);
+    if (order.size() < 8) break;
+    std::sort(order.begin(), order.end());
+    order.resize(std::max<size_t>(8, order.size() * 8 / 10));
+    glm::dvec3 c(0.0);
+    for (const auto& o : order) c += glm::dvec3(xs[o.second]);
+    c /= double(order.size());
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    for (const auto& o : order) {
+      const glm::dvec3 r = (glm::dvec3(xs[o.second]) - c) / double(S);
+      const glm::dvec3 n(m[o.second].normal);
+      Eigen::Vector3d J(glm::dot(glm::dvec3(left), glm::cross(r, n)), glm::dot(n, glm::dvec3(up)),
+                        glm::dot(n, glm::dvec3(front)));
+      const double e = glm::dot(glm::dvec3(xs[o.second]) - glm::dvec3(m[o.second].point), n) / double(S);
+      A += J * J.transpose();
+      rhs -= J * e;
+    }
+    A /= double(order.size());
+    rhs /= double(order.size());
+    for (int k = 0; k < 3; ++k) A(k, k) += 1e-4;
+    const Eigen::Vector3d z = A.ldlt().solve(rhs);
+    if (!z.allFinite()) break;
+    const glm::mat3 R = glm::mat3(glm::rotate(glm::mat4(1.0f), float(z(0)), left));
+    const glm::vec3 u = (float(z(1)) * up + float(z(2)) * front) * S;
+    const glm::vec3 cf(c);
+    mo.rotation = R * mo.rotation;
+    mo.translation = R * (mo.translation - cf) + cf + u;
+  }
+  return mo;
+}
+
 glm::mat3 axis_rotation(int axis, float degrees) {
   glm::vec3 a(0.0f);
   a[axis] = 1.0f;
@@ -368,6 +458,49 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   const float S = best.pose.scale * St;
   std::vector<glm::vec3> x(maskle.vertex_count());
   for (uint32_t v = 0; v < maskle.vertex_count(); ++v) x[v] = best.pose.apply(maskle.positions[v]);
+  {
+    // The jaw: the mask's lower face (below the lip line: nearer, along the mask's edges, to the
+    // lower lip than to the upper lip; the slit separates them) gets its own sagittal motion, so an
+    // open mouth is met by an opened mask; blended across the mouth corners and cheeks.
+    const std::vector<float> du =
+        edge_distances(maskle.positions, maskle.triangles, maskle.landmarks[upper_lip_bottom]);
+    const std::vector<float> dl = edge_distances(maskle.positions, maskle.triangles, maskle.landmarks[lower_lip_top]);
+    std::vector<float> w(maskle.vertex_count(), 0.0f);
+    std::vector<glm::vec3> jp, jn;
+    for (uint32_t v = 0; v < maskle.vertex_count(); ++v) {
+      if (!std::isfinite(du[v]) || !std::isfinite(dl[v])) continue;
+      const float t = std::clamp(0.5f + (du[v] - dl[v]) / (0.5f * St), 0.0f, 1.0f);
+      w[v] = t * t * (3.0f - 2.0f * t);
+    }
+    for (uint32_t v : surface)
+      if (w[v] > 0.75f) {
+        jp.push_back(x[v]);
+        jn.push_back(best.pose.rotation * mask_normals[v]);
+      }
+    if (jp.size() > 400) {
+      const size_t step = jp.size() / 400 + 1;
+      size_t k = 0;
+      for (size_t i = 0; i < jp.size(); i += step, ++k) {
+        jp[k] = jp[i];
+        jn[k] = jn[i];
+      }
+      jp.resize(k);
+      jn.resize(k);
+    }
+    if (jp.size() >= 16) {
+      const glm::mat3& R = best.pose.rotation;
+      const Motion jaw = jaw_icp(jp, jn, fine, S, R[0], R[1], R[2], 15, 0.6f, 0.2f);
+      for (uint32_t v = 0; v < maskle.vertex_count(); ++v) x[v] = (1.0f - w[v]) * x[v] + w[v] * jaw.apply(x[v]);
+      if (getenv("FMDBG")) {
+        std::fprintf(stderr, "jaw: %zu samples, rot %.2f deg, shift %.3f S\n", jp.size(),
+                     glm::degrees(std::acos(std::clamp(
+                         (jaw.rotation[0][0] + jaw.rotation[1][1] + jaw.rotation[2][2] - 1.0f) / 2.0f, -1.0f, 1.0f))),
+                     glm::length(jaw.translation + jaw.rotation * x[maskle.landmarks[lower_lip_bottom]] -
+                                 x[maskle.landmarks[lower_lip_bottom]]) /
+                         S);
+      }
+    }
+  }
   if (options.refine) {
     TriMesh part;
     std::vector<uint32_t> index(nv, ~0u);
