@@ -233,8 +233,8 @@ struct Motion {
 // ICP of the posed lower-face samples `xp` (normals `xn`) under a sagittal motion; the match
 // radius shrinks from d0 to d1 (S units).
 Motion jaw_icp(const std::vector<glm::vec3>& xp, const std::vector<glm::vec3>& xn, const Target& target, float S,
-               const glm::vec3& left, const glm::vec3& up, const glm::vec3& front, int iterations, float d0, float d1) {
-  Motion mo;
+               const glm::vec3& left, const glm::vec3& up, const glm::vec3& front, int iterations, float d0, float d1,
+               Motion mo, double* cost) {
   Pose id;
   std::vector<Match> m;
   std::vector<glm::vec3> xs, ns, qs;
@@ -280,6 +280,14 @@ Motion jaw_icp(const std::vector<glm::vec3>& xp, const std::vector<glm::vec3>& x
     mo.rotation = R * mo.rotation;
     mo.translation = R * (mo.translation - cf) + cf + u;
   }
+  xs.resize(xp.size());
+  ns.resize(xp.size());
+  for (size_t i = 0; i < xp.size(); ++i) {
+    xs[i] = mo.apply(xp[i]);
+    ns[i] = mo.rotation * xn[i];
+  }
+  match_samples(xs, ns, id, target, S, 0.25f, 0.5f, m);
+  *cost = score(m, 0.1f).cost;
   return mo;
 }
 
@@ -329,6 +337,24 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   samples(100, coarse_p, coarse_n);
   samples(1000, fine_p, fine_n);
   samples(500, mid_p, mid_n);
+  // The jaw weight: the mask's lower face (below the lip line: nearer, along the mask's edges, to
+  // the lower lip than to the upper lip; the slit separates them), blended across the mouth corners
+  // and cheeks. The lower face gets its own sagittal motion after the rigid fit, so an open mouth
+  // is met by an opened mask.
+  const std::vector<float> du = edge_distances(maskle.positions, maskle.triangles, maskle.landmarks[upper_lip_bottom]);
+  const std::vector<float> dl = edge_distances(maskle.positions, maskle.triangles, maskle.landmarks[lower_lip_top]);
+  std::vector<float> w(maskle.vertex_count(), 0.0f);
+  for (uint32_t v = 0; v < maskle.vertex_count(); ++v) {
+    if (!std::isfinite(du[v]) || !std::isfinite(dl[v])) continue;
+    const float t = std::clamp(0.5f + (du[v] - dl[v]) / (0.5f * St), 0.0f, 1.0f);
+    w[v] = t * t * (3.0f - 2.0f * t);
+  }
+  std::vector<glm::vec3> upper_p, upper_n;
+  for (size_t i = 0, step = std::max<size_t>(1, surface.size() / 700); i < surface.size(); i += step)
+    if (w[surface[i]] < 0.25f) {
+      upper_p.push_back(maskle.positions[surface[i]]);
+      upper_n.push_back(mask_normals[surface[i]]);
+    }
   // The template's nose tip: found as on the face (most forward point of the band below the eyes
   // near the midline), in the mask's own frame (+Z front, +Y up).
   const float eye_t =
@@ -456,26 +482,17 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
 
   // The posed mask, registered non-rigidly onto the face region.
   const float S = best.pose.scale * St;
+  // The upper face alone (the lower face moves with the jaw), refined from the whole mask's pose.
+  Pose upper = best.pose;
+  if (upper_p.size() >= 64) upper = icp(upper_p, upper_n, best.pose, fine, St, 10, 0.25f, 0.2f, false).pose;
   std::vector<glm::vec3> x(maskle.vertex_count());
-  for (uint32_t v = 0; v < maskle.vertex_count(); ++v) x[v] = best.pose.apply(maskle.positions[v]);
+  for (uint32_t v = 0; v < maskle.vertex_count(); ++v) x[v] = upper.apply(maskle.positions[v]);
   {
-    // The jaw: the mask's lower face (below the lip line: nearer, along the mask's edges, to the
-    // lower lip than to the upper lip; the slit separates them) gets its own sagittal motion, so an
-    // open mouth is met by an opened mask; blended across the mouth corners and cheeks.
-    const std::vector<float> du =
-        edge_distances(maskle.positions, maskle.triangles, maskle.landmarks[upper_lip_bottom]);
-    const std::vector<float> dl = edge_distances(maskle.positions, maskle.triangles, maskle.landmarks[lower_lip_top]);
-    std::vector<float> w(maskle.vertex_count(), 0.0f);
     std::vector<glm::vec3> jp, jn;
-    for (uint32_t v = 0; v < maskle.vertex_count(); ++v) {
-      if (!std::isfinite(du[v]) || !std::isfinite(dl[v])) continue;
-      const float t = std::clamp(0.5f + (du[v] - dl[v]) / (0.5f * St), 0.0f, 1.0f);
-      w[v] = t * t * (3.0f - 2.0f * t);
-    }
     for (uint32_t v : surface)
       if (w[v] > 0.75f) {
         jp.push_back(x[v]);
-        jn.push_back(best.pose.rotation * mask_normals[v]);
+        jn.push_back(upper.rotation * mask_normals[v]);
       }
     if (jp.size() > 400) {
       const size_t step = jp.size() / 400 + 1;
@@ -488,17 +505,26 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
       jn.resize(k);
     }
     if (jp.size() >= 16) {
-      const glm::mat3& R = best.pose.rotation;
-      const Motion jaw = jaw_icp(jp, jn, fine, S, R[0], R[1], R[2], 15, 0.6f, 0.2f);
-      for (uint32_t v = 0; v < maskle.vertex_count(); ++v) x[v] = (1.0f - w[v]) * x[v] + w[v] * jaw.apply(x[v]);
-      if (getenv("FMDBG")) {
-        std::fprintf(stderr, "jaw: %zu samples, rot %.2f deg, shift %.3f S\n", jp.size(),
-                     glm::degrees(std::acos(std::clamp(
-                         (jaw.rotation[0][0] + jaw.rotation[1][1] + jaw.rotation[2][2] - 1.0f) / 2.0f, -1.0f, 1.0f))),
-                     glm::length(jaw.translation + jaw.rotation * x[maskle.landmarks[lower_lip_bottom]] -
-                                 x[maskle.landmarks[lower_lip_bottom]]) /
-                         S);
+      const glm::mat3& R = upper.rotation;
+      // The hinge: behind and above the mouth (S units), as on a head.
+      Motion jaw;
+      double jaw_cost = std::numeric_limits<double>::infinity();
+      const glm::vec3 hinge = x[maskle.landmarks[upper_lip_bottom]] + S * (0.3f * R[1] - 1.2f * R[2]);
+      // The opening angle about the hinge scored first (a jaw opens about a hinge; the free
+      // motion from a wrong start slides into the mouth), then the motion refined near it.
+      for (float deg = 0.0f; deg <= 36.0f; deg += 3.0f) {
+        Motion s0;
+        s0.rotation = glm::mat3(glm::rotate(glm::mat4(1.0f), glm::radians(deg), R[0]));
+        s0.translation = hinge - s0.rotation * hinge;
+        double c = 0.0;
+        jaw_icp(jp, jn, fine, S, R[0], R[1], R[2], 0, 0.2f, 0.2f, s0, &c);
+        if (c < jaw_cost) {
+          jaw_cost = c;
+          jaw = s0;
+        }
       }
+      jaw = jaw_icp(jp, jn, fine, S, R[0], R[1], R[2], 8, 0.2f, 0.15f, jaw, &jaw_cost);
+      for (uint32_t v = 0; v < maskle.vertex_count(); ++v) x[v] = (1.0f - w[v]) * x[v] + w[v] * jaw.apply(x[v]);
     }
   }
   if (options.refine) {
