@@ -15,7 +15,10 @@
 //     truncated squared plane distance over all samples (unmatched samples count the truncation),
 //     in S units, so it compares poses of any scale; the best wins, and its residual and unmatched
 //     fraction decide whether there is a face at all.
-//  3. The posed mask is registered non-rigidly (register.h, the landmarks left free) and each
+//  3. The upper face (above the lip line) is refitted alone and the lower face gets its own
+//     sagittal motion, the jaw's opening angle about a hinge scored before it is refined, so an
+//     open mouth is met by an opened mask.
+//  4. The posed mask is registered non-rigidly (register.h, the landmarks left free) and each
 //     landmark is snapped to the face vertex that best matches its position and normal.
 #include "maskle/find_markers.h"
 
