@@ -15,7 +15,10 @@
 //     truncated squared plane distance over all samples (unmatched samples count the truncation),
 //     in S units, so it compares poses of any scale; the best wins, and its residual and unmatched
 //     fraction decide whether there is a face at all.
-//  3. The posed mask is registered non-rigidly (register.h, the landmarks left free) and each
+//  3. The upper face (above the lip line) is refitted alone and the lower face gets its own
+//     sagittal motion, the jaw's opening angle about a hinge scored before it is refined, so an
+//     open mouth is met by an opened mask.
+//  4. The posed mask is registered non-rigidly (register.h, the landmarks left free) and each
 //     landmark is snapped to the face vertex that best matches its position and normal.
 #include "maskle/find_markers.h"
 
@@ -193,6 +196,104 @@ Fit icp(const std::vector<glm::vec3>& sp, const std::vector<glm::vec3>& sn, Pose
   return f;
 }
 
+// Geodesic distance along the mask's edges from vertex `from` (Dijkstra).
+std::vector<float> edge_distances(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3>& tris, uint32_t from) {
+  std::vector<std::vector<uint32_t>> adj(p.size());
+  for (const glm::uvec3& t : tris)
+    for (int e = 0; e < 3; ++e) {
+      adj[t[e]].push_back(t[(e + 1) % 3]);
+      adj[t[(e + 1) % 3]].push_back(t[e]);
+    }
+  std::vector<float> d(p.size(), std::numeric_limits<float>::infinity());
+  std::vector<std::pair<float, uint32_t>> heap{{0.0f, from}};
+  d[from] = 0.0f;
+  auto cmp = [](const std::pair<float, uint32_t>& a, const std::pair<float, uint32_t>& b) { return a.first > b.first; };
+  while (!heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end(), cmp);
+    const auto [dv, v] = heap.back();
+    heap.pop_back();
+    if (dv > d[v]) continue;
+    for (uint32_t u : adj[v]) {
+      const float du = dv + glm::length(p[u] - p[v]);
+      if (du < d[u]) {
+        d[u] = du;
+        heap.emplace_back(du, u);
+        std::push_heap(heap.begin(), heap.end(), cmp);
+      }
+    }
+  }
+  return d;
+}
+
+// A rigid motion of the lower face in the sagittal plane (rotation about `left`, shift along
+// `up` and `front`): the jaw opening. x -> rotation * x + translation, world space.
+struct Motion {
+  glm::mat3 rotation{1.0f};
+  glm::vec3 translation{0.0f};
+  glm::vec3 apply(const glm::vec3& p) const { return rotation * p + translation; }
+};
+
+// ICP of the posed lower-face samples `xp` (normals `xn`) under a sagittal motion; the match
+// radius shrinks from d0 to d1 (S units).
+Motion jaw_icp(const std::vector<glm::vec3>& xp, const std::vector<glm::vec3>& xn, const Target& target, float S,
+               const glm::vec3& left, const glm::vec3& up, const glm::vec3& front, int iterations, float d0, float d1,
+               Motion mo, double* cost) {
+  Pose id;
+  std::vector<Match> m;
+  std::vector<glm::vec3> xs, ns, qs;
+  std::vector<std::pair<float, uint32_t>> order;
+  for (int it = 0; it < iterations; ++it) {
+    const float t = iterations > 1 ? float(it) / float(iterations - 1) : 1.0f;
+    const float dmax = d0 + (d1 - d0) * t;
+    xs.resize(xp.size());
+    ns.resize(xp.size());
+    for (size_t i = 0; i < xp.size(); ++i) {
+      xs[i] = mo.apply(xp[i]);
+      ns[i] = mo.rotation * xn[i];
+    }
+    match_samples(xs, ns, id, target, S, dmax, 0.3f + 0.3f * t, m);
+    order.clear();
+    for (uint32_t i = 0; i < m.size(); ++i)
+      if (m[i].distance >= 0.0f) order.emplace_back(m[i].distance, i);
+    if (order.size() < 8) break;
+    std::sort(order.begin(), order.end());
+    order.resize(std::max<size_t>(8, order.size() * 8 / 10));
+    glm::dvec3 c(0.0);
+    for (const auto& o : order) c += glm::dvec3(xs[o.second]);
+    c /= double(order.size());
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    for (const auto& o : order) {
+      const glm::dvec3 r = (glm::dvec3(xs[o.second]) - c) / double(S);
+      const glm::dvec3 n(m[o.second].normal);
+      Eigen::Vector3d J(glm::dot(glm::dvec3(left), glm::cross(r, n)), glm::dot(n, glm::dvec3(up)),
+                        glm::dot(n, glm::dvec3(front)));
+      const double e = glm::dot(glm::dvec3(xs[o.second]) - glm::dvec3(m[o.second].point), n) / double(S);
+      A += J * J.transpose();
+      rhs -= J * e;
+    }
+    A /= double(order.size());
+    rhs /= double(order.size());
+    for (int k = 0; k < 3; ++k) A(k, k) += 1e-4;
+    const Eigen::Vector3d z = A.ldlt().solve(rhs);
+    if (!z.allFinite()) break;
+    const glm::mat3 R = glm::mat3(glm::rotate(glm::mat4(1.0f), float(z(0)), left));
+    const glm::vec3 u = (float(z(1)) * up + float(z(2)) * front) * S;
+    const glm::vec3 cf(c);
+    mo.rotation = R * mo.rotation;
+    mo.translation = R * (mo.translation - cf) + cf + u;
+  }
+  xs.resize(xp.size());
+  ns.resize(xp.size());
+  for (size_t i = 0; i < xp.size(); ++i) {
+    xs[i] = mo.apply(xp[i]);
+    ns[i] = mo.rotation * xn[i];
+  }
+  match_samples(xs, ns, id, target, S, 0.25f, 0.5f, m);
+  *cost = score(m, 0.1f).cost;
+  return mo;
+}
+
 glm::mat3 axis_rotation(int axis, float degrees) {
   glm::vec3 a(0.0f);
   a[axis] = 1.0f;
@@ -239,6 +340,24 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   samples(100, coarse_p, coarse_n);
   samples(1000, fine_p, fine_n);
   samples(500, mid_p, mid_n);
+  // The jaw weight: the mask's lower face (below the lip line: nearer, along the mask's edges, to
+  // the lower lip than to the upper lip; the slit separates them), blended across the mouth corners
+  // and cheeks. The lower face gets its own sagittal motion after the rigid fit, so an open mouth
+  // is met by an opened mask.
+  const std::vector<float> du = edge_distances(maskle.positions, maskle.triangles, maskle.landmarks[upper_lip_bottom]);
+  const std::vector<float> dl = edge_distances(maskle.positions, maskle.triangles, maskle.landmarks[lower_lip_top]);
+  std::vector<float> w(maskle.vertex_count(), 0.0f);
+  for (uint32_t v = 0; v < maskle.vertex_count(); ++v) {
+    if (!std::isfinite(du[v]) || !std::isfinite(dl[v])) continue;
+    const float t = std::clamp(0.5f + (du[v] - dl[v]) / (0.5f * St), 0.0f, 1.0f);
+    w[v] = t * t * (3.0f - 2.0f * t);
+  }
+  std::vector<glm::vec3> upper_p, upper_n;
+  for (size_t i = 0, step = std::max<size_t>(1, surface.size() / 700); i < surface.size(); i += step)
+    if (w[surface[i]] < 0.25f) {
+      upper_p.push_back(maskle.positions[surface[i]]);
+      upper_n.push_back(mask_normals[surface[i]]);
+    }
   // The template's nose tip: found as on the face (most forward point of the band below the eyes
   // near the midline), in the mask's own frame (+Z front, +Y up).
   const float eye_t =
@@ -366,8 +485,51 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
 
   // The posed mask, registered non-rigidly onto the face region.
   const float S = best.pose.scale * St;
+  // The upper face alone (the lower face moves with the jaw), refined from the whole mask's pose.
+  Pose upper = best.pose;
+  if (upper_p.size() >= 64) upper = icp(upper_p, upper_n, best.pose, fine, St, 10, 0.25f, 0.2f, false).pose;
   std::vector<glm::vec3> x(maskle.vertex_count());
-  for (uint32_t v = 0; v < maskle.vertex_count(); ++v) x[v] = best.pose.apply(maskle.positions[v]);
+  for (uint32_t v = 0; v < maskle.vertex_count(); ++v) x[v] = upper.apply(maskle.positions[v]);
+  {
+    std::vector<glm::vec3> jp, jn;
+    for (uint32_t v : surface)
+      if (w[v] > 0.75f) {
+        jp.push_back(x[v]);
+        jn.push_back(upper.rotation * mask_normals[v]);
+      }
+    if (jp.size() > 400) {
+      const size_t step = jp.size() / 400 + 1;
+      size_t k = 0;
+      for (size_t i = 0; i < jp.size(); i += step, ++k) {
+        jp[k] = jp[i];
+        jn[k] = jn[i];
+      }
+      jp.resize(k);
+      jn.resize(k);
+    }
+    if (jp.size() >= 16) {
+      const glm::mat3& R = upper.rotation;
+      // The hinge: behind and above the mouth (S units), as on a head.
+      Motion jaw;
+      double jaw_cost = std::numeric_limits<double>::infinity();
+      const glm::vec3 hinge = x[maskle.landmarks[upper_lip_bottom]] + S * (0.3f * R[1] - 1.2f * R[2]);
+      // The opening angle about the hinge scored first (a jaw opens about a hinge; the free
+      // motion from a wrong start slides into the mouth), then the motion refined near it.
+      for (float deg = 0.0f; deg <= 36.0f; deg += 3.0f) {
+        Motion s0;
+        s0.rotation = glm::mat3(glm::rotate(glm::mat4(1.0f), glm::radians(deg), R[0]));
+        s0.translation = hinge - s0.rotation * hinge;
+        double c = 0.0;
+        jaw_icp(jp, jn, fine, S, R[0], R[1], R[2], 0, 0.2f, 0.2f, s0, &c);
+        if (c < jaw_cost) {
+          jaw_cost = c;
+          jaw = s0;
+        }
+      }
+      jaw = jaw_icp(jp, jn, fine, S, R[0], R[1], R[2], 8, 0.2f, 0.15f, jaw, &jaw_cost);
+      for (uint32_t v = 0; v < maskle.vertex_count(); ++v) x[v] = (1.0f - w[v]) * x[v] + w[v] * jaw.apply(x[v]);
+    }
+  }
   if (options.refine) {
     TriMesh part;
     std::vector<uint32_t> index(nv, ~0u);
