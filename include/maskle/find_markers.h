@@ -24,7 +24,7 @@ struct MarkerSearchOptions {
   // units S = mouth centre to eye centre; set from the bench faces with a wide margin, see the doc).
   float max_residual = 0.09f;   // rms point-to-plane distance of the matched mask samples / S
   float max_unmatched = 0.25f;  // fraction of mask samples without a compatible face point
-  float min_confidence = 0.1f;  // any marker below: refused
+  float min_confidence = 0.35f;  // any marker below: refused
   bool refine = true;           // non-rigid registration after the rigid fit (off: rigid only)
 };
 
