@@ -103,7 +103,13 @@ add_library(maskle_preview STATIC
 add_library(maskle::preview ALIAS maskle_preview)
 target_link_libraries(maskle_preview PUBLIC maskle::core PRIVATE TBB::tbb)
 
-foreach(tool_lib maskle_batch maskle_preview)
+# The JSON documents of the fit report, the marker search and compare (src/cli/report.h): shared by
+# the CLI and the Python module, so that both write the same keys in the same order.
+add_library(maskle_report STATIC src/cli/report.cpp)
+target_link_libraries(maskle_report PUBLIC maskle::core nlohmann_json::nlohmann_json)
+target_compile_definitions(maskle_report PRIVATE MASKLE_VERSION="${PROJECT_VERSION}")
+
+foreach(tool_lib maskle_batch maskle_preview maskle_report)
   set_target_properties(${tool_lib} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
     target_compile_options(${tool_lib} PRIVATE -Wall -Wextra -Wno-deprecated-copy -Wno-unused-parameter)
@@ -120,7 +126,7 @@ add_executable(maskle
   src/cli/cmd_preview.cpp
   src/cli/cmd_markers.cpp
 )
-target_link_libraries(maskle PRIVATE maskle::batch maskle::preview maskle::core CLI11::CLI11
+target_link_libraries(maskle PRIVATE maskle::batch maskle::preview maskle_report maskle::core CLI11::CLI11
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(maskle PRIVATE MASKLE_VERSION="${PROJECT_VERSION}"
   MASKLE_SOURCE_MASKLES="${CMAKE_CURRENT_SOURCE_DIR}/maskles")
@@ -139,9 +145,59 @@ include(GNUInstallDirs)
 install(TARGETS maskle RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY maskles/ DESTINATION ${CMAKE_INSTALL_DATADIR}/maskle/maskles FILES_MATCHING PATTERN "*.glb" PATTERN "*.md")
 
+# ---- the Python module ------------------------------------------------------------------------
+# `import maskle` (src/python/module.cpp, docs/python.md): built when Python 3's headers and pybind11
+# are present (Debian python3-dev, pybind11-dev). Debian's /usr/bin/python3 is preferred over another
+# python3 first on PATH: the module is built for that interpreter and imports only in it.
+option(MASKLE_BUILD_PYTHON "Build the Python module when Python 3 headers and pybind11 are found" ON)
+if(MASKLE_BUILD_PYTHON)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python 3 the module is built for")
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+  if(Python3_FOUND)
+    find_package(pybind11 CONFIG QUIET)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    pybind11_add_module(maskle_python MODULE NO_EXTRAS src/python/module.cpp)
+    set_target_properties(maskle_python PROPERTIES OUTPUT_NAME maskle
+                          LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/python)
+    target_link_libraries(maskle_python PRIVATE maskle_report maskle::core nlohmann_json::nlohmann_json)
+    target_compile_definitions(maskle_python PRIVATE MASKLE_VERSION="${PROJECT_VERSION}"
+      MASKLE_SOURCE_MASKLES="${CMAKE_CURRENT_SOURCE_DIR}/maskles"
+      MASKLE_INSTALLED_MASKLES="${CMAKE_INSTALL_FULL_DATADIR}/maskle/maskles")
+    if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+      target_compile_options(maskle_python PRIVATE -Wall -Wextra -Wno-unused-parameter)
+    endif()
+    # The stubs beside the module, so that editors see them from the build tree too.
+    add_custom_command(TARGET maskle_python POST_BUILD
+      COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/src/python/maskle.pyi
+              $<TARGET_FILE_DIR:maskle_python>/maskle.pyi)
+    # Python3_SITEARCH is where that python3 looks for packages (Debian: /usr/local/lib/python3.X/dist-packages).
+    set(MASKLE_PYTHON_INSTALL_DIR "${Python3_SITEARCH}" CACHE PATH "Where cmake --install puts the Python module")
+    install(TARGETS maskle_python LIBRARY DESTINATION ${MASKLE_PYTHON_INSTALL_DIR})
+    install(FILES src/python/maskle.pyi DESTINATION ${MASKLE_PYTHON_INSTALL_DIR})
+    set(MASKLE_PYTHON_MODULE_DIR ${CMAKE_CURRENT_BINARY_DIR}/python)
+    message(STATUS "maskle: Python module for ${Python3_EXECUTABLE} in ${MASKLE_PYTHON_MODULE_DIR}")
+  else()
+    message(STATUS "maskle: Python module not built (needs Python 3 headers and pybind11: python3-dev pybind11-dev)")
+  endif()
+endif()
+
 if(MASKLE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  # The Python module's tests (tests/python), with the build's maskle binary to compare against.
+  if(MASKLE_PYTHON_MODULE_DIR)
+    add_test(NAME python_module
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
+    set_tests_properties(python_module PROPERTIES
+      ENVIRONMENT "PYTHONPATH=${MASKLE_PYTHON_MODULE_DIR};MASKLE_BIN=$<TARGET_FILE:maskle>;MASKLE_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}")
+  else()
+    add_test(NAME python_module COMMAND sh -c
+             "echo 'python_module skipped: the Python module was not built (install python3-dev pybind11-dev)'; exit 77")
+    set_tests_properties(python_module PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
 endif()
 if(MASKLE_BUILD_BENCH)
   find_package(benchmark QUIET)

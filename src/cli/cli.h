@@ -9,6 +9,7 @@
 #include "maskle/find_markers.h"
 #include "maskle/fit.h"
 #include "maskle/gltf_io.h"
+#include "report.h"
 
 namespace maskle::cli {
 
@@ -24,13 +25,6 @@ Command add_batch(CLI::App& root);
 Command add_preview(CLI::App& root);
 Command add_markers(CLI::App& root);
 
-// The automatic marker search as `maskle markers` and `maskle fit` without -m run it: inside a
-// "markers" stage (its counts: the search's measures and the lowest confidence). Throws
-// Error(fit) when no face is found (find_markers.h).
-MarkerSearch search_markers(const FaceScene& face, const Maskle& maskle, std::vector<StageReport>& stages,
-                            const Progress& progress);
-// The markers found (vertex, position, confidence), the search's measures, for --report.
-nlohmann::ordered_json marker_search_json(const MarkerSearch& search);
 // One line on stderr for -v: "markers found: name=vertex (confidence) ...".
 void print_marker_search(const MarkerSearch& search);
 
@@ -41,9 +35,8 @@ std::string default_maskle_path(const std::string& file = "default.glb");
 // A progress line on stderr when it is a terminal (overwritten in place); nothing otherwise.
 Progress terminal_progress(bool enabled);
 
-// Stage report lines for -v ("stage: k=v, k=v (0.123 s)") and their JSON form for --report.
+// Stage report lines for -v ("stage: k=v, k=v (0.123 s)"); their JSON form is in report.h.
 void print_stages(const std::vector<StageReport>& stages);
-nlohmann::ordered_json stages_json(const std::vector<StageReport>& stages);
 
 // A number as printf's %g writes it: help texts state the options' defaults with it.
 std::string number_text(double value);

@@ -16,35 +16,11 @@ struct CompareArgs {
   bool json = false;
 };
 
-nlohmann::ordered_json to_json(const CompareResult& r) {
-  nlohmann::ordered_json j;
-  j["case_mean"] = r.mean_percent;
-  nlohmann::ordered_json b = nlohmann::ordered_json::object();
-  for (const BoneScore& s : r.bones) b[s.name] = s.mean_percent;
-  j["per_bone"] = b;
-  j["rest"] = r.rest_percent;
-  j["max_abs_diff"] = r.max_abs;
-  j["worst_vertex"] = r.worst_vertex;
-  j["dominant_agreement"] = r.dominant_agreement;
-  j["scored_vertices"] = r.scored;
-  j["n_vertices"] = r.vertices;
-  j["missing_joints"] = r.missing_joints;
-  return j;
-}
-
 int run_compare(const CompareArgs& a) {
-  SkinnedMesh gold = load_skinned(a.gold);
-  // The benchmark keeps the untruncated gold weights beside gold.glb: score against those.
-  const std::string f32 = gold_weights_for(a.gold, a.gold_weights);
-  if (!f32.empty()) use_gold_weights_f32(gold, f32);
-  SkinnedMesh result = load_skinned(a.result, uint32_t(gold.mesh.positions.size()));
-  CompareResult r = compare_skins(gold, result, a.gold, a.result);
+  const CompareRun run = compare_files(a.gold, a.result, a.gold_weights);
+  const CompareResult& r = run.result;
   if (a.json) {
-    nlohmann::ordered_json j = to_json(r);
-    j["gold"] = a.gold;
-    j["result"] = a.result;
-    j["gold_weights"] = f32;
-    std::printf("%s\n", j.dump(2).c_str());
+    std::printf("%s\n", compare_json(run, a.gold, a.result).dump(2).c_str());
   } else {
     std::printf("%-16s %8s %8s\n", "bone", "mean %", "max");
     for (const BoneScore& s : r.bones) std::printf("%-16s %8.2f %8.3f\n", s.name.c_str(), s.mean_percent, s.max_abs);

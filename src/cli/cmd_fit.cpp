@@ -31,19 +31,6 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-// The resolved settings, in order: --report writes them as they are, -v prints them on one line.
-nlohmann::ordered_json settings_json(const FitArgs& a, const FitOptions& o) {
-  nlohmann::ordered_json s;
-  s["method"] = a.method;
-  s["transfer"] = a.transfer;
-  s["interpolation"] = o.transfer_options.interpolation == Interpolation::shepard ? "shepard" : "barycentric";
-  s["shrink"] = {{"a", o.shrink.a}, {"b", o.shrink.b}, {"max_iterations", o.shrink.max_iterations}};
-  s["registration_iterations"] = o.registration.iterations;
-  s["smoothing"] = {{"iterations", o.smooth.iterations}, {"strength", o.smooth.strength}};
-  s["threads"] = a.threads;
-  return s;
-}
-
 // One value of the settings as -v prints it: strings as they are, numbers as %g.
 std::string setting_text(const nlohmann::ordered_json& v) {
   if (v.is_string()) return v.get<std::string>();
@@ -117,10 +104,10 @@ int run_fit(const FitArgs& a) {
   }
   MarkerSearch search;
   if (a.markers.empty()) {
-    search = search_markers(face, maskle, stages, progress);
+    search = search_markers(face.mesh, face.path, maskle, stages, progress);
     markers = search.markers;
   }
-  const nlohmann::ordered_json settings = settings_json(a, options);
+  const nlohmann::ordered_json settings = settings_json(a.method, a.transfer, a.threads, options);
   if (a.verbose) {
     std::fprintf(stderr, "maskle fit: input %s (mesh '%s', node %d), markers %s, maskle %s\n", a.input.c_str(),
                  face.mesh_name.c_str(), face.node, a.markers.empty() ? "found automatically" : a.markers.c_str(),
@@ -158,41 +145,13 @@ int run_fit(const FitArgs& a) {
     std::fprintf(stderr, "total: %.3f s\n", total);
   }
   if (!a.report.empty()) {
-    nlohmann::ordered_json doc;
-    doc["maskle_version"] = MASKLE_VERSION;
-    doc["input"] = a.input;
-    if (a.markers.empty()) {
-      doc["markers"] = nullptr;
-      doc["marker_search"] = marker_search_json(search);
-    } else {
-      doc["markers"] = a.markers;
-    }
-    doc["maskle"] = maskle_path;
-    doc["output"] = a.output;
-    doc["settings"] = settings;
-    const Placement& p = result.placement;
-    nlohmann::ordered_json pl;
-    pl["scale"] = p.scale;
-    nlohmann::ordered_json rot = nlohmann::ordered_json::array();
-    for (int c = 0; c < 3; ++c)
-      for (int r = 0; r < 3; ++r) rot.push_back(p.rotation[c][r]);
-    pl["rotation_column_major"] = rot;
-    pl["translation"] = {p.translation.x, p.translation.y, p.translation.z};
-    pl["tongue_direction"] = {p.tongue_direction.x, p.tongue_direction.y, p.tongue_direction.z};
-    pl["front_offset"] = p.offset;
-    pl["landmark_rms_face_units"] = p.landmark_rms;
-    pl["face_size"] = p.face_frame.size;
-    doc["placement"] = pl;
-    doc["stages"] = stages_json(stages);
-    nlohmann::ordered_json joints = nlohmann::ordered_json::array();
-    for (size_t j = 0; j < result.rig.joint_names.size(); ++j) {
-      const glm::vec3& q = result.rig.joint_positions[j];
-      joints.push_back({{"name", result.rig.joint_names[j]}, {"position", {q.x, q.y, q.z}}});
-    }
-    doc["joints"] = joints;
-    doc["warnings"] = result.warnings;
-    doc["total_seconds"] = total;
-    write_json(a.report, doc);
+    FitReportHeader header;
+    header.input = a.input;
+    header.markers = a.markers;
+    header.search = a.markers.empty() ? &search : nullptr;
+    header.maskle = maskle_path;
+    header.output = a.output;
+    write_json(a.report, fit_report_json(header, settings, result, stages, result.warnings, total));
   }
   return 0;
 }

@@ -10,38 +10,6 @@
 
 namespace maskle::cli {
 
-MarkerSearch search_markers(const FaceScene& face, const Maskle& maskle, std::vector<StageReport>& stages,
-                            const Progress& progress) {
-  StageTimer st(stages, progress, "markers");
-  MarkerSearch s = find_markers(face.mesh, maskle, face.path);
-  float lowest = 1.0f;
-  for (float c : s.confidence) lowest = std::min(lowest, c);
-  for (const auto& [name, value] : s.counts) st.count(name, value);
-  st.count("min_confidence", lowest);
-  return s;
-}
-
-nlohmann::ordered_json marker_search_json(const MarkerSearch& s) {
-  nlohmann::ordered_json j;
-  nlohmann::ordered_json markers;
-  for (int k = 0; k < marker_count; ++k) {
-    const glm::vec3& p = s.points[size_t(k)];
-    markers[marker_names()[size_t(k)]] = {
-        {"vertex", s.markers[size_t(k)]}, {"position", {p.x, p.y, p.z}}, {"confidence", s.confidence[size_t(k)]}};
-  }
-  j["markers"] = markers;
-  j["residual_face_units"] = s.residual;
-  j["unmatched_fraction"] = s.unmatched;
-  j["face_size"] = s.face_size;
-  nlohmann::ordered_json axes;
-  const char* names[] = {"left", "up", "front"};
-  for (int c = 0; c < 3; ++c) axes[names[c]] = {s.orientation[c].x, s.orientation[c].y, s.orientation[c].z};
-  j["axes"] = axes;
-  j["hypotheses"] = s.hypotheses;
-  j["warnings"] = s.warnings;
-  return j;
-}
-
 void print_marker_search(const MarkerSearch& s) {
   std::string line = "markers found:";
   for (int k = 0; k < marker_count; ++k) {
@@ -84,7 +52,7 @@ int run_markers(const MarkersArgs& a) {
     st.count("triangles", double(face.mesh.triangles.size()));
   }
   for (const std::string& w : face.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
-  const MarkerSearch s = search_markers(face, maskle, stages, progress);
+  const MarkerSearch s = search_markers(face.mesh, face.path, maskle, stages, progress);
   for (const std::string& w : s.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
   {
     StageTimer st(stages, progress, "write");

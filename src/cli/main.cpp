@@ -65,20 +65,6 @@ void print_stages(const std::vector<StageReport>& stages) {
   }
 }
 
-nlohmann::ordered_json stages_json(const std::vector<StageReport>& stages) {
-  nlohmann::ordered_json arr = nlohmann::ordered_json::array();
-  for (const StageReport& s : stages) {
-    nlohmann::ordered_json j;
-    j["name"] = s.name;
-    j["seconds"] = s.seconds;
-    nlohmann::ordered_json c = nlohmann::ordered_json::object();
-    for (const auto& kv : s.counts) c[kv.first] = kv.second;
-    j["counts"] = c;
-    arr.push_back(j);
-  }
-  return arr;
-}
-
 std::string number_text(double value) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", value);

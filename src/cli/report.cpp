@@ -1,0 +1,141 @@
+// The JSON documents shared by the CLI and the Python module (report.h).
+#include "report.h"
+
+#include <algorithm>
+
+#include "maskle/gltf_io.h"
+
+namespace maskle::cli {
+
+MarkerSearch search_markers(const TriMesh& face, const std::string& file, const Maskle& maskle,
+                            std::vector<StageReport>& stages, const Progress& progress) {
+  StageTimer st(stages, progress, "markers");
+  MarkerSearch s = find_markers(face, maskle, file);
+  float lowest = 1.0f;
+  for (float c : s.confidence) lowest = std::min(lowest, c);
+  for (const auto& [name, value] : s.counts) st.count(name, value);
+  st.count("min_confidence", lowest);
+  return s;
+}
+
+nlohmann::ordered_json marker_search_json(const MarkerSearch& s) {
+  nlohmann::ordered_json j;
+  nlohmann::ordered_json markers;
+  for (int k = 0; k < marker_count; ++k) {
+    const glm::vec3& p = s.points[size_t(k)];
+    markers[marker_names()[size_t(k)]] = {
+        {"vertex", s.markers[size_t(k)]}, {"position", {p.x, p.y, p.z}}, {"confidence", s.confidence[size_t(k)]}};
+  }
+  j["markers"] = markers;
+  j["residual_face_units"] = s.residual;
+  j["unmatched_fraction"] = s.unmatched;
+  j["face_size"] = s.face_size;
+  nlohmann::ordered_json axes;
+  const char* names[] = {"left", "up", "front"};
+  for (int c = 0; c < 3; ++c) axes[names[c]] = {s.orientation[c].x, s.orientation[c].y, s.orientation[c].z};
+  j["axes"] = axes;
+  j["hypotheses"] = s.hypotheses;
+  j["warnings"] = s.warnings;
+  return j;
+}
+
+nlohmann::ordered_json stages_json(const std::vector<StageReport>& stages) {
+  nlohmann::ordered_json arr = nlohmann::ordered_json::array();
+  for (const StageReport& s : stages) {
+    nlohmann::ordered_json j;
+    j["name"] = s.name;
+    j["seconds"] = s.seconds;
+    nlohmann::ordered_json c = nlohmann::ordered_json::object();
+    for (const auto& kv : s.counts) c[kv.first] = kv.second;
+    j["counts"] = c;
+    arr.push_back(j);
+  }
+  return arr;
+}
+
+nlohmann::ordered_json settings_json(const std::string& method, const std::string& transfer, int threads,
+                                     const FitOptions& o) {
+  nlohmann::ordered_json s;
+  s["method"] = method;
+  s["transfer"] = transfer;
+  s["interpolation"] = o.transfer_options.interpolation == Interpolation::shepard ? "shepard" : "barycentric";
+  s["shrink"] = {{"a", o.shrink.a}, {"b", o.shrink.b}, {"max_iterations", o.shrink.max_iterations}};
+  s["registration_iterations"] = o.registration.iterations;
+  s["smoothing"] = {{"iterations", o.smooth.iterations}, {"strength", o.smooth.strength}};
+  s["threads"] = threads;
+  return s;
+}
+
+nlohmann::ordered_json fit_report_json(const FitReportHeader& h, const nlohmann::ordered_json& settings,
+                                       const FitResult& result, const std::vector<StageReport>& stages,
+                                       const std::vector<std::string>& warnings, double total_seconds) {
+  nlohmann::ordered_json doc;
+  doc["maskle_version"] = MASKLE_VERSION;
+  doc["input"] = h.input;
+  if (h.search) {
+    doc["markers"] = nullptr;
+    doc["marker_search"] = marker_search_json(*h.search);
+  } else {
+    doc["markers"] = h.markers;
+  }
+  doc["maskle"] = h.maskle;
+  doc["output"] = h.output;
+  doc["settings"] = settings;
+  const Placement& p = result.placement;
+  nlohmann::ordered_json pl;
+  pl["scale"] = p.scale;
+  nlohmann::ordered_json rot = nlohmann::ordered_json::array();
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r) rot.push_back(p.rotation[c][r]);
+  pl["rotation_column_major"] = rot;
+  pl["translation"] = {p.translation.x, p.translation.y, p.translation.z};
+  pl["tongue_direction"] = {p.tongue_direction.x, p.tongue_direction.y, p.tongue_direction.z};
+  pl["front_offset"] = p.offset;
+  pl["landmark_rms_face_units"] = p.landmark_rms;
+  pl["face_size"] = p.face_frame.size;
+  doc["placement"] = pl;
+  doc["stages"] = stages_json(stages);
+  nlohmann::ordered_json joints = nlohmann::ordered_json::array();
+  for (size_t j = 0; j < result.rig.joint_names.size(); ++j) {
+    const glm::vec3& q = result.rig.joint_positions[j];
+    joints.push_back({{"name", result.rig.joint_names[j]}, {"position", {q.x, q.y, q.z}}});
+  }
+  doc["joints"] = joints;
+  doc["warnings"] = warnings;
+  doc["total_seconds"] = total_seconds;
+  return doc;
+}
+
+CompareRun compare_files(const std::string& gold_file, const std::string& result_file,
+                         const std::string& gold_weights) {
+  SkinnedMesh gold = load_skinned(gold_file);
+  // The benchmark keeps the untruncated gold weights beside gold.glb: score against those.
+  CompareRun run;
+  run.gold_weights = gold_weights_for(gold_file, gold_weights);
+  if (!run.gold_weights.empty()) use_gold_weights_f32(gold, run.gold_weights);
+  SkinnedMesh result = load_skinned(result_file, uint32_t(gold.mesh.positions.size()));
+  run.result = compare_skins(gold, result, gold_file, result_file);
+  return run;
+}
+
+nlohmann::ordered_json compare_json(const CompareRun& run, const std::string& gold, const std::string& result) {
+  const CompareResult& r = run.result;
+  nlohmann::ordered_json j;
+  j["case_mean"] = r.mean_percent;
+  nlohmann::ordered_json b = nlohmann::ordered_json::object();
+  for (const BoneScore& s : r.bones) b[s.name] = s.mean_percent;
+  j["per_bone"] = b;
+  j["rest"] = r.rest_percent;
+  j["max_abs_diff"] = r.max_abs;
+  j["worst_vertex"] = r.worst_vertex;
+  j["dominant_agreement"] = r.dominant_agreement;
+  j["scored_vertices"] = r.scored;
+  j["n_vertices"] = r.vertices;
+  j["missing_joints"] = r.missing_joints;
+  j["gold"] = gold;
+  j["result"] = result;
+  j["gold_weights"] = run.gold_weights;
+  return j;
+}
+
+}  // namespace maskle::cli

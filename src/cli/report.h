@@ -1,0 +1,54 @@
+// The JSON documents the CLI writes and the Python module returns (the fit report, the marker
+// search, the compare scores): built in one place so that both give the same keys in the same order.
+#pragma once
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "maskle/compare.h"
+#include "maskle/find_markers.h"
+#include "maskle/fit.h"
+
+namespace maskle::cli {
+
+// The automatic marker search as `maskle markers` and `maskle fit` without -m run it: inside a
+// "markers" stage (its counts: the search's measures and the lowest confidence). Throws
+// Error(fit) when no face is found (find_markers.h). `file` names the face in errors.
+MarkerSearch search_markers(const TriMesh& face, const std::string& file, const Maskle& maskle,
+                            std::vector<StageReport>& stages, const Progress& progress);
+// The markers found (vertex, position, confidence), the search's measures, for --report.
+nlohmann::ordered_json marker_search_json(const MarkerSearch& search);
+
+// The stages' JSON form for --report: name, seconds, counts.
+nlohmann::ordered_json stages_json(const std::vector<StageReport>& stages);
+
+// The resolved settings of a fit, in order: --report writes them as they are, -v prints them on one
+// line. `method` and `transfer` as the user named them.
+nlohmann::ordered_json settings_json(const std::string& method, const std::string& transfer, int threads,
+                                     const FitOptions& options);
+
+// What a fit report says about the run besides the fit itself: the input, markers, Maskle and
+// output as given (strings, or null), and the marker search when the markers were found
+// automatically (then "markers" is null and "marker_search" follows it).
+struct FitReportHeader {
+  nlohmann::ordered_json input, markers, maskle, output;
+  const MarkerSearch* search = nullptr;
+};
+// The --report document: maskle_version, input, markers, [marker_search], maskle, output, settings,
+// placement, stages, joints, warnings, total_seconds.
+nlohmann::ordered_json fit_report_json(const FitReportHeader& header, const nlohmann::ordered_json& settings,
+                                       const FitResult& result, const std::vector<StageReport>& stages,
+                                       const std::vector<std::string>& warnings, double total_seconds);
+
+// `maskle compare`: the gold (with its untruncated weights when present, gold_weights_for) and the
+// result loaded and scored. Throws Error(input) as load_skinned and compare_skins do.
+struct CompareRun {
+  CompareResult result;
+  std::string gold_weights;  // the untruncated gold weights used, or ""
+};
+CompareRun compare_files(const std::string& gold, const std::string& result, const std::string& gold_weights = "");
+// The --json document: the scores, then the gold, result and gold-weights paths.
+nlohmann::ordered_json compare_json(const CompareRun& run, const std::string& gold, const std::string& result);
+
+}  // namespace maskle::cli
