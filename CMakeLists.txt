@@ -134,6 +134,9 @@ add_custom_command(TARGET maskle POST_BUILD
 # The generator of the paper-style 90-vertex Maskle (maskles/paper.glb).
 add_executable(maskle-make-paper maskles/generator/make_paper_maskle.cpp)
 target_link_libraries(maskle-make-paper PRIVATE maskle::core)
+# Re-parents a joint of a Maskle (the bundled Maskles hang lower_lip under jaw).
+add_executable(maskle-reparent maskles/generator/reparent_maskle.cpp)
+target_link_libraries(maskle-reparent PRIVATE maskle::core)
 
 include(GNUInstallDirs)
 install(TARGETS maskle RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -4,7 +4,9 @@
 // errors leave no file behind. Written files go through the Khronos validator when available.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -56,6 +58,45 @@ TEST(GltfIo, RiggedFaceReadsBack) {
   json gltf = json::parse(read_file(tmp_path("rig_out.gltf")));
   EXPECT_EQ(gltf["buffers"].size(), 1u) << "one buffer";
   EXPECT_EQ(gltf["buffers"][0]["uri"], "rig_out.bin") << "buffer uri";
+}
+
+// A joint whose parent comes later in the skin (the bundled Maskles hang lower_lip, joint 2, under
+// jaw, joint 7): its node is a child of the parent's node, its translation the offset from the
+// parent, and its inverse bind matrix the inverse of its world matrix.
+TEST(GltfIo, JointTreeIsWrittenRelativeToTheParent) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g), quad_primitive(g)});
+  const std::string in = tmp_path("tree_in.glb");
+  g.write_glb(in);
+  FaceScene f = load_face(in);
+  FaceRig rig = test_rig(f, 7);
+  rig.joint_positions[7] = glm::vec3(0.1f, -0.3f, 0.2f);
+  rig.joint_parents[2] = 7;
+  const std::string out = tmp_path("tree_out.glb");
+  write_rigged_face(f, rig, out);
+  const SkinnedMesh s = load_skinned(out, 8);
+  EXPECT_EQ(s.joint_parents, rig.joint_parents) << "the tree reads back";
+  for (size_t j = 0; j < 8; ++j)
+    EXPECT_LT(glm::length(s.joint_positions[j] - rig.joint_positions[j]), 1e-6f) << "world position of joint " << j;
+  const Glb glb = read_glb(out);
+  const json& skin = glb.doc["skins"][0];
+  const json& nodes = glb.doc["nodes"];
+  const int lip = skin["joints"][2], jaw = skin["joints"][7], root = skin["joints"][0];
+  const std::vector<int> jaw_children = nodes[jaw].value("children", std::vector<int>{});
+  const std::vector<int> root_children = nodes[root].value("children", std::vector<int>{});
+  EXPECT_NE(std::find(jaw_children.begin(), jaw_children.end(), lip), jaw_children.end()) << "lower lip under jaw";
+  EXPECT_EQ(std::find(root_children.begin(), root_children.end(), lip), root_children.end()) << "not under the root";
+  const glm::vec3 offset = rig.joint_positions[2] - rig.joint_positions[7];
+  for (int c = 0; c < 3; ++c)
+    EXPECT_NEAR(nodes[lip]["translation"][size_t(c)].get<double>(), offset[c], 1e-6) << "translation " << c;
+  const json& acc = glb.doc["accessors"][skin["inverseBindMatrices"].get<size_t>()];
+  const json& view = glb.doc["bufferViews"][acc["bufferView"].get<size_t>()];
+  const size_t at = view.value("byteOffset", size_t(0)) + acc.value("byteOffset", size_t(0)) + 2 * 16 * sizeof(float);
+  float ibm[16];
+  std::memcpy(ibm, glb.bin.data() + at, sizeof ibm);
+  for (int c = 0; c < 3; ++c)
+    EXPECT_NEAR(ibm[12 + c], -rig.joint_positions[2][c], 1e-6) << "inverse bind matrix of the lower lip, row " << c;
+  EXPECT_VALID(out);
 }
 
 TEST(GltfIo, RiggedNestedFaceIsBakedToTheRoot) {

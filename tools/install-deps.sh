@@ -8,6 +8,8 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 packages=(cmake g++ make pkg-config libtinygltf-dev libglm-dev libembree-dev libcgal-dev nlohmann-json3-dev
           libcli11-dev libeigen3-dev libtbb-dev libstb-dev libgtest-dev libbenchmark-dev python3-numpy
           libdraco-dev libmeshoptimizer-dev clang libclang-rt-14-dev time)
+# Blender (Debian's 3.4) runs the glTF import check of the clients e2e (tests/e2e/blender_check.py).
+packages+=(blender)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -275,7 +275,9 @@ Maskle build() {
   m.triangles = maskle::triangulate_faces(m.faces);
   for (int j = 0; j < joint_count; ++j) {
     m.joint_names.push_back(kJointNames[j]);
-    m.joint_parents.push_back(j == 0 ? -1 : 0);
+    // The lower lip hangs under the jaw (as in the MakeHuman and Second Life rigs): opening the jaw
+    // carries it; every other joint is a child of the root.
+    m.joint_parents.push_back(j == rest ? -1 : j == lower_lip ? int(jaw) : int(rest));
   }
   for (const Weights& wt : B.w)
     for (float x : wt) m.weights.push_back(x);

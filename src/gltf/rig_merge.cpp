@@ -298,7 +298,8 @@ std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, 
   const int parent_node = old_joints[size_t(parent)];
   const glm::dmat4 bind = world[size_t(parent_node)] * ibm[size_t(parent)];
 
-  // Facial joint nodes, parents before children (rig joint 0 is P).
+  // Facial joint nodes, parents before children (rig joint 0 is P); they join the skin in the
+  // rig's joint order, as in a face without a skin, whatever the order of the tree.
   std::vector<int> rig_node(RJ, -1);
   std::vector<glm::dmat4> rig_world(RJ, glm::dmat4(1.0));
   const int root = int(std::find(rig.joint_parents.begin(), rig.joint_parents.end(), -1) - rig.joint_parents.begin());
@@ -321,11 +322,14 @@ std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, 
       glm::dmat4 local(1.0);
       local[3] = glm::dvec4(n.translation[0], n.translation[1], n.translation[2], 1.0);
       rig_world[j] = rig_world[size_t(p)] * local;
-      new_index[j] = sk.joints.size();
-      sk.joints.push_back(rig_node[j]);
-      all_ibm.push_back(glm::inverse(rig_world[j]) * bind);
       ++placed;
     }
+  }
+  for (size_t j = 0; j < RJ; ++j) {
+    if (int(j) == root) continue;
+    new_index[j] = sk.joints.size();
+    sk.joints.push_back(rig_node[j]);
+    all_ibm.push_back(glm::inverse(rig_world[j]) * bind);
   }
   std::vector<glm::mat4> ibm_out(all_ibm.begin(), all_ibm.end());
   Appender add{m};

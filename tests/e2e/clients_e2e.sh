@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Proof in real clients: rigs the bundled examples with the maskle CLI, then loads the outputs in
-# three.js (GLTFLoader in Node: the jaw moves the lower lip, not the upper lip) and, where Blender is
-# installed, in Blender's glTF importer (armature, vertex groups, a posable jaw); also renders the
-# preview sheet and checks it is deterministic. Usage: clients_e2e.sh MASKLE_BINARY PROJECT_ROOT
+# three.js (GLTFLoader in Node: the jaw moves the lower lip, not the upper lip) and in Blender's glTF
+# importer (armature, vertex groups, rest pose, jaw and brows posed); also renders the preview sheet
+# and checks it is deterministic. Usage: clients_e2e.sh MASKLE_BINARY PROJECT_ROOT
 set -uo pipefail
 bin=$1
 root=$2
@@ -74,19 +74,34 @@ rc=$?
 rc=$?
 [ "$rc" = 1 ] && pass "preview: output is the input is exit 1" || fail "preview output = input: exit $rc: $(cat "$tmp/err")"
 
-# Blender, where it is installed.
+# Blender: its glTF importer on both outputs (bones, groups, rest pose, the jaw opens the mouth,
+# the brows move the brows only). Installed by tools/install-deps.sh; a missing Blender fails.
 if command -v blender >/dev/null 2>&1; then
+  blender_check() {  # RIGGED.glb CASE
+    blender --background --factory-startup --python-exit-code 1 --python "$here/blender_check.py" -- "$1" \
+      "$root/examples/$2/face.glb" "$root/examples/$2/markers.json" >"$tmp/blender.out" 2>&1 &&
+      grep -q "blender_check: ok" "$tmp/blender.out"
+  }
   for case in mh_neutral mh_caricature; do
     [ -f "$tmp/$case.glb" ] || continue
-    if blender --background --factory-startup --python-exit-code 1 --python "$here/blender_check.py" -- "$tmp/$case.glb" \
-        >"$tmp/blender.out" 2>&1 && grep -q "blender_check: ok" "$tmp/blender.out"; then
+    if blender_check "$tmp/$case.glb" "$case"; then
       pass "$case: Blender glTF importer: $(grep 'blender_check: Blender' "$tmp/blender.out")"
     else
       fail "$case: Blender: $(grep -E 'blender_check|Error|Traceback' "$tmp/blender.out" | head -n 20)"
     fi
   done
+  # The Blender check can fail: a rig whose jaw weights the upper lip.
+  if [ -f "$tmp/swapped.glb" ]; then
+    if blender_check "$tmp/swapped.glb" mh_neutral; then
+      fail "Blender check accepted a rig whose jaw moves the upper lip"
+    else
+      grep -q "blender_check: FAIL" "$tmp/blender.out" &&
+        pass "Blender check rejects a rig whose jaw moves the upper lip: $(grep 'blender_check: FAIL' "$tmp/blender.out")" ||
+        fail "Blender check on a swapped rig: $(grep -E 'blender_check|Error|Traceback' "$tmp/blender.out" | head -n 20)"
+    fi
+  fi
 else
-  skip "Blender import check: blender is not installed (command -v blender found nothing)"
+  fail "Blender glTF import check: blender is not installed (run tools/install-deps.sh as root)"
 fi
 
 echo "$passes passed, $fails failed, $skips skipped"
