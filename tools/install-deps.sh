@@ -10,6 +10,8 @@ packages=(cmake g++ make pkg-config libtinygltf-dev libglm-dev libembree-dev lib
           libdraco-dev libmeshoptimizer-dev clang libclang-rt-14-dev time)
 # The Python module (src/python, docs/python.md) and its tests.
 packages+=(python3-dev pybind11-dev python3-pytest)
+# Blender (Debian's 3.4) runs the glTF import check of the clients e2e (tests/e2e/blender_check.py).
+packages+=(blender)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
