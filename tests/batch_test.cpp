@@ -150,6 +150,22 @@ TEST(BatchManifestCsv, ColumnsInAnyOrderQuotesAndOptionalCells) {
   EXPECT_EQ(minimal.entries[0].face, "f.glb") << "no base directory keeps the path";
 }
 
+TEST(BatchManifest, MarkersMayBeLeftOut) {
+  const Manifest j = parse_manifest_json(
+      R"({"characters": [{"name": "a", "face": "f.glb", "output": "o.glb"}, {"name": "b", "face": "g.glb",
+          "markers": "m.json", "output": "p.glb"}]})",
+      "m.json", "");
+  ASSERT_EQ(j.entries.size(), 2u) << "both JSON entries parsed";
+  EXPECT_EQ(j.entries[0].markers, "") << "a JSON entry without the markers key: found automatically";
+  EXPECT_EQ(j.entries[1].markers, "m.json") << "given markers kept";
+  const Manifest c = parse_manifest_csv("name,face,markers,output\na,f.glb,,o.glb\n", "m.csv", "");
+  ASSERT_EQ(c.entries.size(), 1u) << "the CSV row parsed";
+  EXPECT_EQ(c.entries[0].markers, "") << "an empty markers cell: found automatically";
+  const Manifest n = parse_manifest_csv("name,face,output\na,f.glb,o.glb\n", "n.csv", "");
+  ASSERT_EQ(n.entries.size(), 1u) << "a CSV without a markers column parsed";
+  EXPECT_EQ(n.entries[0].markers, "") << "no markers column: found automatically";
+}
+
 TEST(BatchManifestCsv, ErrorsNameTheLineAndTheColumn) {
   struct Case {
     const char* text;
@@ -159,7 +175,7 @@ TEST(BatchManifestCsv, ErrorsNameTheLineAndTheColumn) {
       {"", "line 1"},
       {"name,face,markers,output,colour\n", "line 1"},
       {"name,face,markers,output,face\n", "line 1"},
-      {"name,face,output\nx,f,o\n", "line 1"},
+      {"name,face,markers\nx,f,m\n", "line 1"},  // no output column
       {"name,face,markers,output\nx,f,m,o\ny,f,m\n", "line 3"},
       {"name,face,markers,output\nx,f,m,o\ny,,m,o2\n", "line 3: face"},
       {"name,face,markers,output\nx,\"f\nf\",m,o\ny,,m,o2\n", "line 4: face"},  // line numbers count quoted newlines
