@@ -552,18 +552,66 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   const std::vector<glm::vec3> xn = vertex_normals(x, maskle.triangles);
   std::vector<uint32_t> near;
   const float nw = 0.3f * S;
-  for (int k = 0; k < marker_count; ++k) {
+  // The eyes first: they fix the face's symmetry plane (through their centre, normal to the line
+  // between the eyes), on which the four lip markers lie: those are snapped near the landmark
+  // projected onto the plane, a vertex off the plane costing (its distance / 0.05 S)^2 S^2.
+  static constexpr int order[marker_count] = {eye_left_inner,    eye_left_outer,     eye_right_inner, eye_right_outer,
+                                              mouth_corner_left, mouth_corner_right, upper_lip_top,   upper_lip_bottom,
+                                              lower_lip_top,     lower_lip_bottom};
+  glm::vec3 sym_o(0.0f), sym_n(1.0f, 0.0f, 0.0f);
+  const glm::vec3 front = upper.rotation[2];
+  const glm::vec3 up = upper.rotation[1];
+  std::vector<std::vector<uint32_t>> adjacent(region.size());
+  {
+    std::vector<uint32_t> index(nv, ~0u);
+    for (uint32_t i = 0; i < region.size(); ++i) index[region[i]] = i;
+    for (const glm::uvec3& t : mesh.triangles)
+      for (int e = 0; e < 3; ++e) {
+        const uint32_t a = index[t[e]], c = index[t[(e + 1) % 3]];
+        if (a == ~0u || c == ~0u) continue;
+        adjacent[a].push_back(c);
+        adjacent[c].push_back(a);
+      }
+  }
+  for (int k : order) {
     const uint32_t l = maskle.landmarks[k];
-    fine.tree->nearest(x[l], 8, near);
+    const bool lip = k == upper_lip_top || k == upper_lip_bottom || k == lower_lip_top || k == lower_lip_bottom;
+    if (k == mouth_corner_left) {
+      sym_o = 0.25f * (out.points[eye_left_inner] + out.points[eye_left_outer] + out.points[eye_right_inner] +
+                       out.points[eye_right_outer]);
+      const glm::vec3 d = out.points[eye_left_inner] + out.points[eye_left_outer] - out.points[eye_right_inner] -
+                          out.points[eye_right_outer];
+      if (glm::length(d) > 0.0f) sym_n = glm::normalize(d);
+    }
+    const glm::vec3 xl = lip ? x[l] - glm::dot(x[l] - sym_o, sym_n) * sym_n : x[l];
+    fine.tree->nearest(xl, lip ? 24 : 8, near);
     float bestc = std::numeric_limits<float>::infinity();
     uint32_t pick = near.empty() ? 0 : near[0];
     for (uint32_t q : near) {
       const glm::vec3 dn = rn[q] - xn[l];
-      const glm::vec3 dp = rp[q] - x[l];
-      const float c = glm::dot(dp, dp) + nw * nw * glm::dot(dn, dn);
+      const glm::vec3 dp = rp[q] - xl;
+      const float lat = lip ? glm::dot(rp[q] - sym_o, sym_n) / (0.05f * S) : 0.0f;
+      const float c = glm::dot(dp, dp) + nw * nw * glm::dot(dn, dn) + S * S * lat * lat;
       if (c < bestc) {
         bestc = c;
         pick = q;
+      }
+    }
+    if (k == lower_lip_top) {
+      // The lower lip's top at the slit: up along the midline while the surface still faces
+      // forward (the lining behind the slit faces up or back).
+      for (int step = 0; step < 32; ++step) {
+        uint32_t next = pick;
+        float gain = 0.0f;
+        for (uint32_t q : adjacent[pick]) {
+          const float g = glm::dot(rp[q] - rp[pick], up);
+          if (g > gain && std::fabs(glm::dot(rp[q] - sym_o, sym_n)) < 0.04f * S && glm::dot(rn[q], front) > 0.5f) {
+            gain = g;
+            next = q;
+          }
+        }
+        if (next == pick) break;
+        pick = next;
       }
     }
     out.markers[k] = first[region[pick]];
