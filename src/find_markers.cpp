@@ -552,9 +552,10 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   const std::vector<glm::vec3> xn = vertex_normals(x, maskle.triangles);
   std::vector<uint32_t> near;
   const float nw = 0.3f * S;
-  // The eyes first: they fix the face's symmetry plane (through their centre, normal to the line
-  // between the eyes), on which the four lip markers lie: those are snapped near the landmark
-  // projected onto the plane, a vertex off the plane costing (its distance / 0.05 S)^2 S^2.
+  // The eyes first: they fix the face's symmetry plane (through the outer eyes' midpoint, normal to
+  // the line between them; the outer eyes err symmetrically, the inner ones not always), on which the four lip markers
+  // lie: those are snapped near the landmark projected onto the plane, a vertex off the plane costing (its distance /
+  // 0.05 S)^2 S^2.
   static constexpr int order[marker_count] = {eye_left_inner,    eye_left_outer,     eye_right_inner, eye_right_outer,
                                               mouth_corner_left, mouth_corner_right, upper_lip_top,   upper_lip_bottom,
                                               lower_lip_top,     lower_lip_bottom};
@@ -577,10 +578,8 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
     const uint32_t l = maskle.landmarks[k];
     const bool lip = k == upper_lip_top || k == upper_lip_bottom || k == lower_lip_top || k == lower_lip_bottom;
     if (k == mouth_corner_left) {
-      sym_o = 0.25f * (out.points[eye_left_inner] + out.points[eye_left_outer] + out.points[eye_right_inner] +
-                       out.points[eye_right_outer]);
-      const glm::vec3 d = out.points[eye_left_inner] + out.points[eye_left_outer] - out.points[eye_right_inner] -
-                          out.points[eye_right_outer];
+      sym_o = 0.5f * (out.points[eye_left_outer] + out.points[eye_right_outer]);
+      const glm::vec3 d = out.points[eye_left_outer] - out.points[eye_right_outer];
       if (glm::length(d) > 0.0f) sym_n = glm::normalize(d);
     }
     const glm::vec3 xl = lip ? x[l] - glm::dot(x[l] - sym_o, sym_n) * sym_n : x[l];
