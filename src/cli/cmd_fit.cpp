@@ -95,12 +95,7 @@ int run_fit(const FitArgs& a) {
     if (!a.markers.empty()) markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
     maskle = load_maskle(maskle_path);
     check_rig_write_options(face, maskle.joint_names, write_options);
-    st.count("vertices", double(face.mesh.positions.size()));
-    st.count("triangles", double(face.mesh.triangles.size()));
-    st.count("normals_from_file", face.normals_from_file ? 1.0 : 0.0);
-    st.count("maskle_vertices", double(maskle.vertex_count()));
-    st.count("maskle_triangles", double(maskle.triangles.size()));
-    st.count("joints", double(maskle.joint_count()));
+    count_loaded(st, face, maskle);
   }
   MarkerSearch search;
   if (a.markers.empty()) {

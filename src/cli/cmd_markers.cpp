@@ -48,8 +48,7 @@ int run_markers(const MarkersArgs& a) {
     lo.node_name = a.node;
     face = load_face(a.input, lo);
     maskle = load_maskle(maskle_path);
-    st.count("vertices", double(face.mesh.positions.size()));
-    st.count("triangles", double(face.mesh.triangles.size()));
+    count_loaded(st, face, maskle);
   }
   for (const std::string& w : face.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
   const MarkerSearch s = search_markers(face.mesh, face.path, maskle, stages, progress);

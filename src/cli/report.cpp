@@ -39,6 +39,15 @@ nlohmann::ordered_json marker_search_json(const MarkerSearch& s) {
   return j;
 }
 
+void count_loaded(StageTimer& load, const FaceScene& face, const Maskle& maskle) {
+  load.count("vertices", double(face.mesh.positions.size()));
+  load.count("triangles", double(face.mesh.triangles.size()));
+  load.count("normals_from_file", face.normals_from_file ? 1.0 : 0.0);
+  load.count("maskle_vertices", double(maskle.vertex_count()));
+  load.count("maskle_triangles", double(maskle.triangles.size()));
+  load.count("joints", double(maskle.joint_count()));
+}
+
 nlohmann::ordered_json stages_json(const std::vector<StageReport>& stages) {
   nlohmann::ordered_json arr = nlohmann::ordered_json::array();
   for (const StageReport& s : stages) {

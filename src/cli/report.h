@@ -9,6 +9,7 @@
 #include "maskle/compare.h"
 #include "maskle/find_markers.h"
 #include "maskle/fit.h"
+#include "maskle/gltf_io.h"
 
 namespace maskle::cli {
 
@@ -19,6 +20,10 @@ MarkerSearch search_markers(const TriMesh& face, const std::string& file, const 
                             std::vector<StageReport>& stages, const Progress& progress);
 // The markers found (vertex, position, confidence), the search's measures, for --report.
 nlohmann::ordered_json marker_search_json(const MarkerSearch& search);
+
+// The counts of the load stage of a fit: the face's vertices, triangles and normals, the Maskle's
+// vertices, triangles and joints.
+void count_loaded(StageTimer& load, const FaceScene& face, const Maskle& maskle);
 
 // The stages' JSON form for --report: name, seconds, counts.
 nlohmann::ordered_json stages_json(const std::vector<StageReport>& stages);

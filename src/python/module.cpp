@@ -257,12 +257,7 @@ std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_a
         rig->markers = resolve_markers(markers_in, uint32_t(face.mesh.positions.size()));
       maskle = load_maskle(maskle_path);
       check_rig_write_options(face, maskle.joint_names, RigWriteOptions{});
-      st.count("vertices", double(face.mesh.positions.size()));
-      st.count("triangles", double(face.mesh.triangles.size()));
-      st.count("normals_from_file", face.normals_from_file ? 1.0 : 0.0);
-      st.count("maskle_vertices", double(maskle.vertex_count()));
-      st.count("maskle_triangles", double(maskle.triangles.size()));
-      st.count("joints", double(maskle.joint_count()));
+      cli::count_loaded(st, face, maskle);
     }
     rig->all_warnings = face.warnings;
     rig->header.input = input;

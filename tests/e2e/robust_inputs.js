@@ -6,24 +6,7 @@
 // Usage: node robust_inputs.js FACE.glb MASKLE.glb OUT_DIR   (markers.json is read beside FACE.glb)
 const fs = require('fs'), path = require('path');
 const [src, maskleSrc, out] = process.argv.slice(2);
-function readGlb(f) {
-  const b = fs.readFileSync(f), jl = b.readUInt32LE(12);
-  const doc = JSON.parse(b.subarray(20, 20 + jl).toString());
-  const bl = b.readUInt32LE(20 + jl);
-  return {doc, bin: Buffer.from(b.subarray(28 + jl, 28 + jl + bl))};
-}
-function glb(doc, bin) {
-  doc = JSON.parse(JSON.stringify(doc));
-  doc.buffers = [{byteLength: bin.length}];
-  let j = Buffer.from(JSON.stringify(doc));
-  j = Buffer.concat([j, Buffer.alloc((4 - j.length % 4) % 4, 0x20)]);
-  const b = Buffer.concat([bin, Buffer.alloc((4 - bin.length % 4) % 4)]);
-  const h = Buffer.alloc(28);
-  h.write('glTF', 0); h.writeUInt32LE(2, 4); h.writeUInt32LE(28 + j.length + b.length, 8);
-  h.writeUInt32LE(j.length, 12); h.write('JSON', 16);
-  const bh = Buffer.alloc(8); bh.writeUInt32LE(b.length, 0); bh.write('BIN\0', 4);
-  return Buffer.concat([h.subarray(0, 20), j, bh, b]);
-}
+const {readGlb, glb} = require('./glb.js');
 const w = (name, data) => fs.writeFileSync(path.join(out, name), data);
 const clone = (x) => JSON.parse(JSON.stringify(x));
 const face = readGlb(src);
