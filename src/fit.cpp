@@ -91,9 +91,7 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
   MarkerIndices welded_markers;
   for (int k = 0; k < marker_count; ++k) welded_markers[k] = weld.rep[markers[k]];
   const MarkerPoints points = marker_points(mesh.positions, welded_markers);
-  glm::vec3 forward(0.0f);
-  for (int k = 0; k < marker_count; ++k) forward += mesh.normals[welded_markers[k]];
-  check_marker_geometry(points, forward, face_file);
+  check_marker_geometry(points, face_forward(mesh.positions, mesh.triangles, points), face_file);
   const FaceFrame frame = face_frame(points);
   // The similarity part of the placement does not depend on the face's triangles: it is computed
   // once, sizes the face tree's region, and is then moved in front when the method asks for it.

@@ -117,6 +117,23 @@ FaceFrame face_frame(const MarkerPoints& p) {
   return f;
 }
 
+glm::vec3 face_forward(const std::vector<glm::vec3>& positions, const std::vector<glm::uvec3>& triangles,
+                       const MarkerPoints& p) {
+  glm::vec3 centre = mean_of(p, {mouth_corner_left, mouth_corner_right, upper_lip_top, upper_lip_bottom, lower_lip_top,
+                                 lower_lip_bottom, eye_left_inner, eye_left_outer, eye_right_inner, eye_right_outer});
+  const float size = face_frame(p).size;
+  const float r2 = size * size;
+  // Summed in double in triangle order: the same value on any thread count.
+  glm::dvec3 sum(0.0);
+  for (const glm::uvec3& t : triangles) {
+    const glm::vec3 &a = positions[t.x], &b = positions[t.y], &c = positions[t.z];
+    const glm::vec3 d = (a + b + c) / 3.0f - centre;
+    if (!(glm::dot(d, d) <= r2)) continue;
+    sum += glm::dvec3(glm::cross(b - a, c - a));
+  }
+  return glm::vec3(sum);
+}
+
 void check_marker_geometry(const MarkerPoints& p, const glm::vec3& face_forward, const std::string& file) {
   for (int k = 0; k < marker_count; ++k)
     if (!std::isfinite(p[k].x) || !std::isfinite(p[k].y) || !std::isfinite(p[k].z))
@@ -144,7 +161,8 @@ void check_marker_geometry(const MarkerPoints& p, const glm::vec3& face_forward,
   if (mouth_width < 1e-3f * extent || eye_span < 1e-3f * extent)
     throw input_error(file, "markers", "degenerate: the left and right markers coincide");
   // Left/right: the character's left is x of the face frame when z (= x cross y) looks where the
-  // face looks. With the face's forward direction from its normals, a swap shows as z pointing back.
+  // face looks. With the face's forward direction from its surface (face_forward), a swap shows as
+  // z pointing back.
   if (glm::length(face_forward) > 0.0f) {
     FaceFrame f = face_frame(p);
     if (glm::dot(f.z, face_forward) < 0.0f)

@@ -4,6 +4,7 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <glm/vec3.hpp>
 
@@ -40,6 +41,14 @@ std::string markers_to_json(const MarkerIndices& markers);
 // the markers are degenerate (coincident, collinear) or swapped left/right (the left markers must
 // lie on the character's left, given the face's forward direction from the face normals).
 void check_marker_geometry(const MarkerPoints& points, const glm::vec3& face_forward, const std::string& file);
+
+// The face's forward direction for check_marker_geometry, from the surface rather than from the
+// marker vertices alone: the area-weighted normal (sum of triangle cross products, so winding
+// decides) of the triangles whose centroid lies within one face size S of the markers' centroid.
+// A marker clicked a few millimetres off, inside the mouth or at a lid's inner side, does not turn
+// it; only the labels decide left from right. Zero when no triangle is that near.
+glm::vec3 face_forward(const std::vector<glm::vec3>& positions, const std::vector<glm::uvec3>& triangles,
+                       const MarkerPoints& points);
 
 // The face frame from the markers (paper 3.2.1): origin at the mouth centre, x toward the
 // character's left, y up (mouth to eyes), z forward (out of the face). `size` is the face-size
