@@ -90,12 +90,12 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
   }
   MarkerIndices welded_markers;
   for (int k = 0; k < marker_count; ++k) welded_markers[k] = weld.rep[markers[k]];
-  const MarkerPoints points = marker_points(mesh.positions, welded_markers);
+  MarkerPoints points = marker_points(mesh.positions, welded_markers);
   check_marker_geometry(points, face_forward(mesh.positions, mesh.triangles, points), face_file);
-  const FaceFrame frame = face_frame(points);
+  FaceFrame frame = face_frame(points);
   // The similarity part of the placement does not depend on the face's triangles: it is computed
   // once, sizes the face tree's region, and is then moved in front when the method asks for it.
-  const Placement at_face = place_on_face(maskle, points);
+  Placement at_face = place_on_face(maskle, points);
 
   // The face's tree (collision of the paper's shrinking, stepping back a placement in front, the
   // closest-point rounds of registration) is built once for the run, region first: the triangles
@@ -110,6 +110,21 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
                                                mask_reach(maskle, at_face, frame, options), reach * frame.size);
     st.count("triangles", double(mesh.triangles.size()));
     st.count("region_triangles", double(face_tree->region_triangles()));
+  }
+
+  // Markers as a hint (the default method): a registration whose pin fades lets the face's
+  // features place each landmark; a marker farther from it than the tolerance is moved there, and
+  // the placement is made again from the settled markers.
+  if (options.method != Method::paper && options.hint.tolerance > 0.0f) {
+    StageTimer st(result.stages, progress, "settle_markers");
+    uint32_t moved = 0;
+    points = settle_markers(placed_positions(maskle, at_face), maskle, points, mesh, face_tree.get(), frame.size,
+                            options.registration, options.hint, &moved);
+    if (moved > 0) {
+      frame = face_frame(points);
+      at_face = place_on_face(maskle, points);
+    }
+    st.count("moved", moved);
   }
 
   std::vector<glm::vec3> fitted;

@@ -11,6 +11,8 @@
 // whose normal agrees and that is near enough), w_i = 1 (landmarks: marker_weight), L the
 // uniform graph Laplacian of the mask's edges, lambda decreasing each round (stiff first, then
 // follow the face). Sparse Cholesky (Eigen SimplicialLDLT), three right-hand sides.
+// settle_markers runs the same fit with the landmark pin fading (marker_decay) so the face's
+// features place the landmarks, and moves the markers that are far from them: a marker is a hint.
 #include "maskle/register.h"
 
 #include <algorithm>
@@ -195,7 +197,8 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
     for (int k = 0; k < marker_count; ++k) {
       int i = int(maskle.landmarks[k]);
       glm::vec3 d = face_markers[k] - x[i];
-      double wk = options.marker_weight;
+      double wk =
+          std::max(double(options.marker_floor), options.marker_weight * std::pow(double(options.marker_decay), round));
       rhs.row(i) = (w[i] * rhs.row(i) + wk * Eigen::RowVector3d(d.x, d.y, d.z)) / (w[i] + wk);
       w[i] += wk;
     }
@@ -214,6 +217,26 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
   // How far the registered mask is from the face: the last round's matching once more.
   if (options.iterations > 0 && have_face) stats.match_distance_after = match(options.iterations).second;
   return stats;
+}
+
+MarkerPoints settle_markers(std::vector<glm::vec3> x, const Maskle& maskle, const MarkerPoints& face_markers,
+                            const TriMesh& face, const TriangleTree* face_tree, float size,
+                            const RegisterOptions& options, const MarkerHintOptions& hint, uint32_t* moved) {
+  RegisterOptions o = options;
+  o.marker_decay = hint.decay;
+  o.marker_floor = hint.floor;
+  register_maskle(x, maskle, face_markers, face, face_tree, size, o);
+  MarkerPoints out = face_markers;
+  uint32_t count = 0;
+  for (int k = 0; k < marker_count; ++k) {
+    const glm::vec3 l = x[maskle.landmarks[k]];
+    if (glm::length(l - face_markers[k]) > hint.tolerance * size) {
+      out[k] = l;
+      ++count;
+    }
+  }
+  if (moved) *moved = count;
+  return out;
 }
 
 }  // namespace maskle

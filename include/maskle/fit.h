@@ -36,6 +36,7 @@ struct FitOptions {
   Method method = Method::maskle;
   TransferKind transfer = TransferKind::rays;
   PlacementOptions placement;
+  MarkerHintOptions hint;
   ShrinkOptions shrink;
   RegisterOptions registration;
   TransferOptions transfer_options;

@@ -22,6 +22,10 @@ struct RegisterOptions {
   float max_distance = 0.15f;    // closest points farther than this (face-size units) are ignored
   float min_normal_dot = 0.5f;   // closest points whose normal disagrees more are ignored
   float marker_weight = 100.0f;  // weight of the landmark = marker constraints
+  // The pin's weight in round r is max(marker_floor, marker_weight * marker_decay^r): 1 keeps the
+  // landmarks pinned to the markers in every round; below 1 the face's features take over.
+  float marker_decay = 1.0f;
+  float marker_floor = 0.0f;
   // Feature-aware matching: > 0 matches each mask vertex to the face vertex (among its
   // `neighbours` nearest) minimising |x - q|^2 + (normal_weight * S)^2 |n_x - n_q|^2, so creases
   // (lip borders, nose wings, the chin fold) meet their like; 0 = plain closest surface point.
@@ -31,6 +35,15 @@ struct RegisterOptions {
   // point. Fewer rounds help re-meshed coarse faces and hurt MakeHuman-topology ones (measured in
   // docs/algorithms/register.md), so the default keeps matching in every round.
   int feature_rounds = 30;
+};
+
+// Markers as a hint: how far a marker may be from where the face's features put its landmark.
+// Set on the bench faces (docs/algorithms/register.md): a precise click stays within 0.035 S of
+// its settled landmark, one two rings of neighbours off is mostly farther.
+struct MarkerHintOptions {
+  float tolerance = 0.04f;  // face-size units S; 0 = the markers are used as given
+  float decay = 0.7f;       // the settling registration's marker_decay
+  float floor = 1.0f;       // and its marker_floor (1 = a matched vertex's weight)
 };
 
 struct RegisterStats {
@@ -52,5 +65,13 @@ bool uses_face_tree(const RegisterOptions& options);
 RegisterStats register_maskle(std::vector<glm::vec3>& positions, const Maskle& maskle, const MarkerPoints& face_markers,
                               const TriMesh& face, const TriangleTree* face_tree, float size,
                               const RegisterOptions& options = {});
+
+// Settles the markers: registers a copy of the placed mask (`placed`) with the pin fading
+// (marker_decay = hint.decay, marker_floor = hint.floor, the rest as `options`), then moves every
+// marker that is farther than hint.tolerance * size from its registered landmark onto the
+// landmark. Returns the settled markers; *moved (if not null) counts the markers moved.
+MarkerPoints settle_markers(std::vector<glm::vec3> placed, const Maskle& maskle, const MarkerPoints& face_markers,
+                            const TriMesh& face, const TriangleTree* face_tree, float size,
+                            const RegisterOptions& options, const MarkerHintOptions& hint, uint32_t* moved = nullptr);
 
 }  // namespace maskle
