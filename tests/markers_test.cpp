@@ -90,3 +90,57 @@ TEST(Markers, NumberOverflowIsABadFile) {
   EXPECT_NE(error_of(text).find("out of range"), std::string::npos) << "input error naming the problem";
   EXPECT_NE(error_of(text).find("m.json"), std::string::npos) << "names the file";
 }
+
+// Markers clicked a few edges off land inside the mouth slit and the eye pockets, where the surface
+// faces backward: the face's forward direction comes from the surface around them, so they are not
+// refused, while markers whose left and right really are swapped still are.
+TEST(Markers, NoisyMarkersInPocketsAreNotSwappedButARealSwapIs) {
+  TriMesh face = test::grid(40, 40, -1.0f, 1.0f, -0.6f, 1.4f);
+  // Backward-facing pockets (the slit's inner lips, the eyes' inner lids) just behind the front.
+  auto pocket = [&](float x0, float x1, float y0, float y1) {
+    TriMesh p = test::grid(6, 2, x0, x1, y0, y1, -0.03f);
+    const uint32_t base = uint32_t(face.positions.size());
+    for (const glm::vec3& q : p.positions) face.positions.push_back(q);
+    for (const glm::uvec3& t : p.triangles) face.triangles.push_back({base + t.x, base + t.z, base + t.y});
+  };
+  pocket(-0.3f, 0.3f, -0.03f, 0.03f);
+  pocket(0.15f, 0.5f, 0.68f, 0.74f);
+  pocket(-0.5f, -0.15f, 0.68f, 0.74f);
+  face.normals = vertex_normals(face.positions, face.triangles);
+  auto nearest = [&](const glm::vec3& p, bool in_pocket) {
+    uint32_t best = 0;
+    float bd = 1e30f;
+    for (uint32_t v = 0; v < face.positions.size(); ++v) {
+      if ((face.normals[v].z < 0.0f) != in_pocket) continue;
+      glm::vec3 d = face.positions[v] - p;
+      d.z = 0.0f;
+      if (glm::dot(d, d) < bd) bd = glm::dot(d, d), best = v;
+    }
+    return best;
+  };
+  const MarkerPoints canonical = test::canonical_markers();
+  MarkerPoints p;
+  glm::vec3 marker_normals(0.0f);
+  for (int k = 0; k < marker_count; ++k) {
+    const bool in_pocket = k != mouth_corner_left && k != mouth_corner_right && k != upper_lip_top &&
+                           k != lower_lip_bottom;  // the slit's lips and all four eye corners
+    const uint32_t v = nearest(canonical[k], in_pocket);
+    p[k] = face.positions[v];
+    marker_normals += face.normals[v];
+  }
+  ASSERT_LT(marker_normals.z, 0.0f) << "the markers' own normals point backward (the old forward direction)";
+  const glm::vec3 forward = face_forward(face.positions, face.triangles, p);
+  EXPECT_GT(glm::normalize(forward).z, 0.9f) << "the surface around the markers faces +Z";
+  EXPECT_NO_THROW(check_marker_geometry(p, forward, "m.json"));
+  MarkerPoints swapped = p;
+  std::swap(swapped[mouth_corner_left], swapped[mouth_corner_right]);
+  std::swap(swapped[eye_left_inner], swapped[eye_right_inner]);
+  std::swap(swapped[eye_left_outer], swapped[eye_right_outer]);
+  try {
+    check_marker_geometry(swapped, face_forward(face.positions, face.triangles, swapped), "m.json");
+    ADD_FAILURE() << "swapped markers accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.message()).find("swapped"), std::string::npos) << e.message();
+  }
+  EXPECT_EQ(face_forward(face.positions, {}, p), glm::vec3(0.0f)) << "no surface: no direction";
+}

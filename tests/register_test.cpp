@@ -74,3 +74,46 @@ TEST(Register, ClosestPointRoundsNeedTheFaceTree) {
   EXPECT_GT(s.matched, 0u);
   EXPECT_LT(s.match_distance_after, s.match_distance_before / 2) << "drawn toward the closest surface points";
 }
+
+// settle_markers keeps markers that agree with the face's features and moves the ones farther than
+// the tolerance onto their settled landmarks.
+TEST(Register, SettleMarkersKeepsPreciseMarkersAndMovesFarOnes) {
+  TriMesh face = test::icosphere(4, 1.0f);
+  TriMesh sphere = test::icosphere(3, 1.0f);
+  TriMesh cap;
+  std::vector<int> id(sphere.positions.size(), -1);
+  for (size_t i = 0; i < sphere.positions.size(); ++i)
+    if (sphere.positions[i].z > 0.3f) {
+      id[i] = int(cap.positions.size());
+      cap.positions.push_back(sphere.positions[i]);
+    }
+  for (const glm::uvec3& t : sphere.triangles)
+    if (id[t.x] >= 0 && id[t.y] >= 0 && id[t.z] >= 0)
+      cap.triangles.push_back({uint32_t(id[t.x]), uint32_t(id[t.y]), uint32_t(id[t.z])});
+  MarkerIndices lm;
+  MarkerPoints markers;
+  for (int k = 0; k < marker_count; ++k) {
+    lm[k] = uint32_t(k * 11);
+    markers[k] = cap.positions[lm[k]];
+  }
+  Maskle m = test::maskle_from_mesh(
+      cap, {}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
+  RegisterOptions o;
+  o.max_distance = 0.5f;
+  MarkerHintOptions hint;
+  uint32_t moved = 99;
+  MarkerPoints same = settle_markers(cap.positions, m, markers, face, nullptr, 1.0f, o, hint, &moved);
+  EXPECT_EQ(moved, 0u) << "markers on their landmarks stay";
+  EXPECT_EQ(same, markers);
+  // One marker far off (0.3 S) along the sphere: the fading pin lets its landmark stay nearer its
+  // neighbours, and the marker is moved onto it.
+  MarkerPoints off = markers;
+  off[3] = glm::normalize(markers[3] + glm::vec3(0.3f, 0.0f, 0.0f));
+  MarkerPoints settled = settle_markers(cap.positions, m, off, face, nullptr, 1.0f, o, hint, &moved);
+  EXPECT_GE(moved, 1u);
+  EXPECT_GT(glm::length(settled[3] - off[3]), hint.tolerance) << "the far marker moved";
+  EXPECT_LT(glm::length(settled[3] - markers[3]), glm::length(off[3] - markers[3])) << "toward the mask's own place";
+  hint.tolerance = 0.0f;
+  EXPECT_NE(settle_markers(cap.positions, m, off, face, nullptr, 1.0f, o, hint, &moved)[0], off[0])
+      << "tolerance 0 moves any marker the registration moved at all";
+}
