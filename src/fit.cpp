@@ -115,14 +115,20 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
   // Markers as a hint (the default method): a registration whose pin fades lets the face's
   // features place each landmark; a marker farther from it than the tolerance is moved there, and
   // the placement is made again from the settled markers.
+  // When no marker moves, the registration starts from the same placed mask and reuses the
+  // settling's match samples (at millions of face vertices, their kD-tree is most of a round's cost).
+  MatchSamples samples;
   if (options.method != Method::paper && options.hint.tolerance > 0.0f) {
     StageTimer st(result.stages, progress, "settle_markers");
     uint32_t moved = 0;
-    points = settle_markers(placed_positions(maskle, at_face), maskle, points, mesh, face_tree.get(), frame.size,
-                            options.registration, options.hint, &moved);
+    const std::vector<glm::vec3> placed = placed_positions(maskle, at_face);
+    samples = match_samples(mesh, placed, frame.size, options.registration);
+    points = settle_markers(placed, maskle, points, mesh, face_tree.get(), frame.size, options.registration,
+                            options.hint, &moved, &samples);
     if (moved > 0) {
       frame = face_frame(points);
       at_face = place_on_face(maskle, points);
+      samples = MatchSamples{};
     }
     st.count("moved", moved);
   }
@@ -155,7 +161,9 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
                                 " mask vertices not touching the face");
   } else {
     StageTimer st(result.stages, progress, "registration");
-    RegisterStats s = register_maskle(fitted, maskle, points, mesh, face_tree.get(), frame.size, options.registration);
+    const bool reuse = samples.tree != nullptr && result.placement.offset == 0.0f;
+    RegisterStats s = register_maskle(fitted, maskle, points, mesh, face_tree.get(), frame.size, options.registration,
+                                      reuse ? &samples : nullptr);
     st.count("iterations", s.iterations);
     st.count("matched", s.matched);
     st.count("match_distance_before", s.match_distance_before);

@@ -52,11 +52,7 @@ static SpMat graph_laplacian(const Adjacency& adj) {
 // the mask can reach (so a 2M-vertex scan does not put its whole body in the kD-tree), with their
 // normals. (Denser surface samples on coarse faces were measured and hurt more than they helped:
 // docs/algorithms/register.md.)
-struct Samples {
-  std::vector<glm::vec3> positions, normals;
-};
-
-static Samples surface_samples(const TriMesh& face, const glm::vec3& centre, float radius) {
+static MatchSamples surface_samples(const TriMesh& face, const glm::vec3& centre, float radius) {
   const size_t nv = face.positions.size();
   std::vector<uint8_t> inside(nv), taken(nv, 0);
   const float r2 = radius * radius;
@@ -75,7 +71,7 @@ static Samples surface_samples(const TriMesh& face, const glm::vec3& centre, flo
         ++count;
       }
   }
-  Samples s;
+  MatchSamples s;
   s.positions.reserve(count);
   s.normals.reserve(count);
   for (size_t v = 0; v < nv; ++v)  // in face order
@@ -86,6 +82,19 @@ static Samples surface_samples(const TriMesh& face, const glm::vec3& centre, flo
   return s;
 }
 
+MatchSamples match_samples(const TriMesh& face, const std::vector<glm::vec3>& x, float size,
+                           const RegisterOptions& options) {
+  if (!(options.normal_weight > 0.0f && options.feature_rounds > 0) || x.empty()) return {};
+  glm::vec3 centre(0.0f);
+  for (const glm::vec3& p : x) centre += p;
+  centre /= float(x.size());
+  float radius = 0.0f;
+  for (const glm::vec3& p : x) radius = std::max(radius, glm::length(p - centre));
+  MatchSamples samples = surface_samples(face, centre, 1.25f * radius + options.max_distance * size);
+  if (!samples.positions.empty()) samples.tree = std::make_shared<const PointTree>(samples.positions);
+  return samples;
+}
+
 bool uses_face_tree(const RegisterOptions& options) {
   const bool feature = options.normal_weight > 0.0f && options.feature_rounds > 0;
   return !feature || options.iterations > options.feature_rounds;
@@ -93,7 +102,7 @@ bool uses_face_tree(const RegisterOptions& options) {
 
 RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, const MarkerPoints& face_markers,
                               const TriMesh& face, const TriangleTree* face_tree, float size,
-                              const RegisterOptions& options) {
+                              const RegisterOptions& options, const MatchSamples* given) {
   RegisterStats stats;
   const int n = int(x.size());
   if (n == 0) return stats;
@@ -111,18 +120,10 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
     return len > 0 ? nrm / len : glm::vec3(0.0f);
   };
 
-  std::unique_ptr<PointTree> points;
   const float feature2 = (options.normal_weight * size) * (options.normal_weight * size);
-  Samples samples;
-  if (options.normal_weight > 0.0f && options.feature_rounds > 0) {
-    glm::vec3 centre(0.0f);
-    for (const glm::vec3& p : x) centre += p;
-    centre /= float(n);
-    float radius = 0.0f;
-    for (const glm::vec3& p : x) radius = std::max(radius, glm::length(p - centre));
-    samples = surface_samples(face, centre, 1.25f * radius + max_dist);
-    if (!samples.positions.empty()) points = std::make_unique<PointTree>(samples.positions);
-  }
+  const MatchSamples built = given ? MatchSamples{} : match_samples(face, x, size, options);
+  const MatchSamples& samples = given ? *given : built;
+  const PointTree* points = samples.tree.get();
   const bool have_face = points != nullptr || (face_tree != nullptr && !face_tree->empty());
 
   // The target of every mask vertex in a round (feature-aware face vertex, or closest surface
@@ -221,11 +222,12 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
 
 MarkerPoints settle_markers(std::vector<glm::vec3> x, const Maskle& maskle, const MarkerPoints& face_markers,
                             const TriMesh& face, const TriangleTree* face_tree, float size,
-                            const RegisterOptions& options, const MarkerHintOptions& hint, uint32_t* moved) {
+                            const RegisterOptions& options, const MarkerHintOptions& hint, uint32_t* moved,
+                            const MatchSamples* samples) {
   RegisterOptions o = options;
   o.marker_decay = hint.decay;
   o.marker_floor = hint.floor;
-  register_maskle(x, maskle, face_markers, face, face_tree, size, o);
+  register_maskle(x, maskle, face_markers, face, face_tree, size, o, samples);
   MarkerPoints out = face_markers;
   uint32_t count = 0;
   for (int k = 0; k < marker_count; ++k) {

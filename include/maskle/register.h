@@ -3,6 +3,7 @@
 // closest face point with a compatible normal, and the markers pin their landmarks).
 #pragma once
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include <glm/vec3.hpp>
@@ -14,6 +15,7 @@
 namespace maskle {
 
 class TriangleTree;
+class PointTree;
 
 struct RegisterOptions {
   int iterations = 30;           // closest-point / smooth-displacement rounds
@@ -60,11 +62,23 @@ struct RegisterStats {
 // rounds: feature-aware matching off, or more rounds than feature_rounds). The default does not.
 bool uses_face_tree(const RegisterOptions& options);
 
+// The face vertices that feature-aware matching picks from: those of the triangles touching a
+// sphere around the placed mask (grown by the matching distance), with their normals and a
+// kD-tree. A registration builds them from its start positions; a run that registers twice from
+// the same placed mask (settle_markers, then the registration) builds them once and passes them.
+struct MatchSamples {
+  std::vector<glm::vec3> positions, normals;
+  std::shared_ptr<const PointTree> tree;  // null when feature-aware matching is off or nothing is near
+};
+MatchSamples match_samples(const TriMesh& face, const std::vector<glm::vec3>& placed, float size,
+                           const RegisterOptions& options);
+
 // positions: the placed mask (in/out), in world space. face: the welded face mesh with normals.
-// face_tree: the face's triangles; may be null when !uses_face_tree(options).
+// face_tree: the face's triangles; may be null when !uses_face_tree(options). samples: as
+// match_samples(face, positions, size, options) gives them, or null to build them here.
 RegisterStats register_maskle(std::vector<glm::vec3>& positions, const Maskle& maskle, const MarkerPoints& face_markers,
                               const TriMesh& face, const TriangleTree* face_tree, float size,
-                              const RegisterOptions& options = {});
+                              const RegisterOptions& options = {}, const MatchSamples* samples = nullptr);
 
 // Settles the markers: registers a copy of the placed mask (`placed`) with the pin fading
 // (marker_decay = hint.decay, marker_floor = hint.floor, the rest as `options`), then moves every
@@ -72,6 +86,7 @@ RegisterStats register_maskle(std::vector<glm::vec3>& positions, const Maskle& m
 // landmark. Returns the settled markers; *moved (if not null) counts the markers moved.
 MarkerPoints settle_markers(std::vector<glm::vec3> placed, const Maskle& maskle, const MarkerPoints& face_markers,
                             const TriMesh& face, const TriangleTree* face_tree, float size,
-                            const RegisterOptions& options, const MarkerHintOptions& hint, uint32_t* moved = nullptr);
+                            const RegisterOptions& options, const MarkerHintOptions& hint, uint32_t* moved = nullptr,
+                            const MatchSamples* samples = nullptr);
 
 }  // namespace maskle
