@@ -62,38 +62,17 @@ else
 fi
 
 # Corrupt compressed data: bytes of the compressed streams overwritten.
-cat >"$tmp/corrupt.js" <<'JS'
-const fs = require('fs');
-const [src, out, view] = process.argv.slice(2);
-const b = Buffer.from(fs.readFileSync(src)), jl = b.readUInt32LE(12), d = JSON.parse(b.subarray(20, 20 + jl));
-const bv = d.bufferViews[Number(view)], e = bv.extensions ? bv.extensions.EXT_meshopt_compression : null;
-const at = 28 + jl + ((e || bv).byteOffset || 0), n = (e || bv).byteLength;
-b.fill(0xff, at + 8, at + n);
-fs.writeFileSync(out, b);
-JS
-expect_refused() {
-  local name=$1 pattern=$2
-  shift 2
-  rm -f "$tmp/x.glb"
-  "$bin" fit -q "$@" -o "$tmp/x.glb" >"$tmp/out" 2>"$tmp/err"
-  local rc=$?
-  if [ "$rc" != 2 ]; then fail "$name: exit $rc, expected 2 ($(head -c 300 "$tmp/err"))"
-  elif ! grep -q -- "$pattern" "$tmp/err"; then fail "$name: stderr lacks '$pattern': $(cat "$tmp/err")"
-  elif [ "$(grep -c . "$tmp/err")" != 1 ]; then fail "$name: error is not one line: $(cat "$tmp/err")"
-  elif [ -e "$tmp/x.glb" ]; then fail "$name: an output was written"
-  else pass "$name: $(cat "$tmp/err")"; fi
-}
 if [ -e "$tmp/draco.glb" ]; then
-  node "$tmp/corrupt.js" "$tmp/draco.glb" "$tmp/draco_bad.glb" 0
-  expect_refused "corrupt Draco data" "draco_bad.glb: meshes\[0\].primitives\[0\].extensions.KHR_draco_mesh_compression: corrupt Draco data" \
-    -i "$tmp/draco_bad.glb" -m "$tmp/draco_markers.json"
+  node "$here/corrupt_compressed.js" "$tmp/draco.glb" "$tmp/draco_bad.glb" 0
+  expect 2 "corrupt Draco data" "draco_bad.glb: meshes\[0\].primitives\[0\].extensions.KHR_draco_mesh_compression: corrupt Draco data" \
+    -- "$bin" fit -q -i "$tmp/draco_bad.glb" -m "$tmp/draco_markers.json" -o "$tmp/x.glb"
 fi
 if [ -e "$tmp/meshopt.glb" ]; then
   view=$(node -e 'const b=require("fs").readFileSync(process.argv[1]),d=JSON.parse(b.subarray(20,20+b.readUInt32LE(12)));
     console.log(d.bufferViews.findIndex((v)=>v.extensions&&v.extensions.EXT_meshopt_compression.mode==="ATTRIBUTES"))' "$tmp/meshopt.glb")
-  node "$tmp/corrupt.js" "$tmp/meshopt.glb" "$tmp/meshopt_bad.glb" "$view"
-  expect_refused "corrupt meshopt data" "meshopt_bad.glb: bufferViews\[$view\].extensions.EXT_meshopt_compression: corrupt meshopt data" \
-    -i "$tmp/meshopt_bad.glb" -m "$tmp/meshopt_markers.json"
+  node "$here/corrupt_compressed.js" "$tmp/meshopt.glb" "$tmp/meshopt_bad.glb" "$view"
+  expect 2 "corrupt meshopt data" "meshopt_bad.glb: bufferViews\[$view\].extensions.EXT_meshopt_compression: corrupt meshopt data" \
+    -- "$bin" fit -q -i "$tmp/meshopt_bad.glb" -m "$tmp/meshopt_markers.json" -o "$tmp/x.glb"
 fi
 
 echo "codec e2e: $fails failure(s)"

@@ -82,7 +82,7 @@ def test_compare_is_cli_json(tmp_path):
     assert maskle.compare(gold=gold, result=result) == want
 
 
-def test_fit_arrays_equals_fit(neutral_rig):
+def test_fit_arrays_equals_fit(neutral_rig, tmp_path):
     # The face's own positions and triangles, read straight from the file.
     positions, triangles = read_glb_mesh(NEUTRAL / "face.glb")
     for markers in (markers_of(NEUTRAL), {"markers": markers_of(NEUTRAL)}, str(NEUTRAL / "markers.json")):
@@ -93,7 +93,7 @@ def test_fit_arrays_equals_fit(neutral_rig):
     rig64 = maskle.fit_arrays(positions.astype(np.float64), triangles.astype(np.uint32), markers=markers_of(NEUTRAL))
     assert np.array_equal(rig64.weights, neutral_rig.weights)
     with pytest.raises(maskle.OutputError):
-        rig.save("/tmp/never-written.glb")
+        rig.save(str(tmp_path / "never-written.glb"))
 
 
 def test_markers_none_searches(neutral_rig):
