@@ -70,7 +70,7 @@ TEST(BakeFromFace, TheBakedMaskleKeepsTheGoldRig) {
   const MarkerIndices& markers = neutral_gold().markers;
   const Maskle& m = baked_neutral();
   EXPECT_NO_THROW(validate_maskle(m, "baked.glb")) << "the baked Maskle satisfies the asset's invariants";
-  EXPECT_EQ(m.name, "baked");
+  EXPECT_EQ(m.name, "baked") << "the bake names the Maskle as asked";
   EXPECT_GT(m.vertex_count(), 100u) << "a mask region was cut";
   EXPECT_LT(m.vertex_count(), gold.mesh.positions.size()) << "the region is part of the face, not all of it";
 
@@ -86,7 +86,7 @@ TEST(BakeFromFace, TheBakedMaskleKeepsTheGoldRig) {
 
   // Anchors: re-created on the baked mask itself, the joints are the gold joints.
   const std::vector<glm::vec3> joints = recreate_joints(m, m.positions, mask_size(m));
-  ASSERT_EQ(joints.size(), gold.joint_positions.size());
+  ASSERT_EQ(joints.size(), gold.joint_positions.size()) << "one recreated joint per gold joint";
   for (size_t j = 0; j < joints.size(); ++j)
     EXPECT_LT(glm::length(joints[j] - gold.joint_positions[j]), 1e-6f) << "joint " << m.joint_names[j];
 
@@ -137,8 +137,8 @@ TEST(BakeFromFace, MoreMarginRingsCutALargerMask) {
   one.margin_rings = 1;
   one.name = "tight";
   const Maskle tight = bake_from_face(g.gold, g.markers, one, "gold.glb");
-  EXPECT_EQ(tight.name, "tight");
-  EXPECT_NO_THROW(validate_maskle(tight, "tight.glb"));
+  EXPECT_EQ(tight.name, "tight") << "the bake names the Maskle as asked";
+  EXPECT_NO_THROW(validate_maskle(tight, "tight.glb")) << "the one-ring Maskle satisfies the asset's invariants";
   EXPECT_LT(tight.vertex_count(), baked_neutral().vertex_count())
       << "one ring: fewer vertices than the default 2 rings";
 }
@@ -150,9 +150,9 @@ TEST(BakeFromFace, AGoldWithoutARootJointIsAnInputError) {
     bake_from_face(gold, neutral_gold().markers, BakeOptions{}, "gold.glb");
     ADD_FAILURE() << "baked a skin without a root joint";
   } catch (const Error& e) {
-    EXPECT_EQ(e.code(), ExitCode::input);
-    EXPECT_EQ(e.file(), "gold.glb");
-    EXPECT_EQ(e.field(), "skins");
+    EXPECT_EQ(e.code(), ExitCode::input) << "a skin without a root joint is an input error";
+    EXPECT_EQ(e.file(), "gold.glb") << "the error names the gold file";
+    EXPECT_EQ(e.field(), "skins") << "the error names the skins field";
   }
 }
 
@@ -161,7 +161,7 @@ TEST(BakeFromFace, AGoldWithoutARootJointIsAnInputError) {
 TEST(BakeFromFace, FittingTheBakedMaskleOntoItsFaceReproducesTheGold) {
   const SkinnedMesh& gold = neutral_gold().gold;
   const FaceScene face = load_face(example + "/face.glb");
-  ASSERT_EQ(face.mesh.positions.size(), gold.mesh.positions.size());
+  ASSERT_EQ(face.mesh.positions.size(), gold.mesh.positions.size()) << "the example face is the gold's own mesh";
   const FitResult r =
       fit_face(face.mesh, face.path, neutral_gold().markers, baked_neutral(), fit_options_for(Method::maskle));
   SkinnedMesh result;

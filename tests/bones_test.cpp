@@ -88,7 +88,7 @@ TEST(RecreateJoints, ASimilarityOfTheMaskMovesTheJointsByTheSameSimilarity) {
   const float size = mask_size(m, moved);
   EXPECT_NEAR(size, s * mask_size(m, m.positions), 1e-6f) << "the face size scales with the mask";
   const std::vector<glm::vec3> j = recreate_joints(m, moved, size);
-  ASSERT_EQ(j.size(), m.joint_count());
+  ASSERT_EQ(j.size(), m.joint_count()) << "one recreated joint per Maskle joint";
   for (uint32_t k = 0; k < m.joint_count(); ++k) {
     const glm::vec3 want(t * glm::vec4(a.joints[k], 1.0f));
     EXPECT_LT(glm::length(j[k] - want), 1e-5f)
@@ -115,7 +115,7 @@ TEST(RecreateJoints, EachJointFollowsItsOwnPartOfTheMask) {
         << m.joint_names[k] << ": anchor triangle " << m.anchors[k].triangle << " is not on the side this test assumes";
   }
   const std::vector<glm::vec3> j = recreate_joints(m, opened, size);
-  ASSERT_EQ(j.size(), m.joint_count());
+  ASSERT_EQ(j.size(), m.joint_count()) << "one recreated joint per Maskle joint";
   for (uint32_t k = 0; k < m.joint_count(); ++k) {
     const glm::vec3 want = a.joints[k] + (k == jaw ? down : glm::vec3(0.0f));
     EXPECT_LT(glm::length(j[k] - want), 1e-6f)
@@ -129,7 +129,7 @@ TEST(RecreateJoints, TheOffsetFromTheMaskScalesWithTheGivenFaceSize) {
   const Maskle& m = a.maskle;
   const float size = mask_size(m, m.positions);
   const std::vector<glm::vec3> j = recreate_joints(m, m.positions, 2.0f * size);
-  ASSERT_EQ(j.size(), m.joint_count());
+  ASSERT_EQ(j.size(), m.joint_count()) << "one recreated joint per Maskle joint";
   for (uint32_t k = 0; k < m.joint_count(); ++k) {
     const JointAnchor& an = m.anchors[k];
     const glm::uvec3 t = m.triangles[an.triangle];
@@ -153,7 +153,7 @@ void expect_joints_near_gold(const std::string& example, float bound, const std:
   MarkerPoints pts;
   for (int k = 0; k < marker_count; ++k) pts[k] = face.mesh.positions[markers[k]];
   const float size = face_frame(pts).size;
-  ASSERT_EQ(r.rig.joint_names.size(), r.rig.joint_positions.size());
+  ASSERT_EQ(r.rig.joint_names.size(), r.rig.joint_positions.size()) << "the rig has a position for every joint name";
   int matched = 0;
   for (size_t k = 0; k < r.rig.joint_names.size(); ++k) {
     const auto g = std::find(gold.joint_names.begin(), gold.joint_names.end(), r.rig.joint_names[k]);

@@ -73,9 +73,10 @@ void expect_found(const TriMesh& face, const MarkerPoints& truth, float toleranc
   for (int k = 0; k < marker_count; ++k) {
     EXPECT_LE(glm::length(face.positions[s.markers[k]] - truth[k]), tolerance * eye)
         << what << ": " << marker_names()[k];
-    EXPECT_EQ(s.points[k], face.positions[s.markers[k]]);
+    EXPECT_EQ(s.points[k], face.positions[s.markers[k]])
+        << what << ": " << marker_names()[k] << ": the point is the marker vertex's position";
     EXPECT_GE(s.confidence[k], MarkerSearchOptions().min_confidence) << marker_names()[k];
-    EXPECT_LE(s.confidence[k], 1.0f);
+    EXPECT_LE(s.confidence[k], 1.0f) << marker_names()[k] << ": confidence is at most 1";
   }
   std::printf("%s: residual %.3f unmatched %.3f\n", what.c_str(), s.residual, s.unmatched);
 }
@@ -87,8 +88,8 @@ void expect_refused(const TriMesh& shape, const std::string& what) {
                   << s.unmatched << ")";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ExitCode::fit) << e.what();
-    EXPECT_EQ(e.file(), what);
-    EXPECT_EQ(e.field(), "markers");
+    EXPECT_EQ(e.file(), what) << "the error names the face file";
+    EXPECT_EQ(e.field(), "markers") << "the error names the markers field";
     EXPECT_NE(std::string(e.what()).find("no face found: "), std::string::npos) << e.what();
     EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << "one line";
     std::printf("%s: %s\n", what.c_str(), e.what());
@@ -162,7 +163,8 @@ TEST(FindMarkers, OrientationAndScaleOfTheFace) {
   EXPECT_GT(glm::dot(s.orientation[2], r * glm::vec3(0, 0, 1)), std::cos(glm::radians(5.0f))) << "front";
   EXPECT_GT(glm::dot(s.orientation[1], r * glm::vec3(0, 1, 0)), std::cos(glm::radians(5.0f))) << "up";
   EXPECT_NEAR(s.scale, 2.0f, 0.1f) << "the default Maskle is the neutral face's own region";
-  EXPECT_NEAR(s.face_size, 2.0f * face_frame(e.truth).size, 0.1f * face_frame(e.truth).size);
+  EXPECT_NEAR(s.face_size, 2.0f * face_frame(e.truth).size, 0.1f * face_frame(e.truth).size)
+      << "the face size is twice the unscaled face's";
 }
 
 TEST(FindMarkers, SphereIsNoFace) { expect_refused(test::icosphere(4, 0.12f, {0, 1.6f, 0}), "sphere"); }

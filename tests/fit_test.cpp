@@ -49,8 +49,8 @@ int dominant(const FitResult& r, uint32_t v) {
 // the other; the mouth corners carry their corner bone.
 void expect_lips_right(const Example& e, const FitResult& r, float radius) {
   const int up = joint_index(r, "upper_lip"), lo = joint_index(r, "lower_lip");
-  ASSERT_GE(up, 0);
-  ASSERT_GE(lo, 0);
+  ASSERT_GE(up, 0) << "the rig has an upper_lip joint";
+  ASSERT_GE(lo, 0) << "the rig has a lower_lip joint";
   for (uint32_t v : near(e.face, e.markers[upper_lip_top], radius)) {
     EXPECT_EQ(dominant(r, v), up) << "vertex " << v << " near upper_lip_top";
     EXPECT_NE(dominant(r, v), lo) << "vertex " << v << " near upper_lip_top";
@@ -90,7 +90,7 @@ TEST(Fit, DefaultMaskleIsAccurateOnAnotherFace) {
   res.weights = r.dense_weights;
   CompareResult c = compare_skins(gold, res, "gold", "result");
   EXPECT_LT(c.mean_percent, 1.0) << "accuracy regression on mh_caricature (0.78% when written)";
-  EXPECT_GT(c.dominant_agreement, 0.92);
+  EXPECT_GT(c.dominant_agreement, 0.92) << "dominant-group agreement regression on mh_caricature";
 }
 
 TEST(Fit, ResultsDoNotDependOnTheThreadCount) {

@@ -25,15 +25,15 @@ static std::string error_of(const std::string& text, uint32_t n = 100) {
 
 TEST(Markers, ParsesTheBenchFormat) {
   MarkerIndices m = parse_markers(good_json(), 100, "m.json");
-  EXPECT_EQ(m[mouth_corner_left], 1u);
-  EXPECT_EQ(m[eye_right_outer], 10u);
+  EXPECT_EQ(m[mouth_corner_left], 1u) << "mouth_corner_left read from the file";
+  EXPECT_EQ(m[eye_right_outer], 10u) << "eye_right_outer read from the file";
   EXPECT_EQ(parse_markers(markers_to_json(m), 100, "x"), m) << "round trip through markers_to_json";
 }
 
 TEST(Markers, RejectsBadFilesNamingTheField) {
   std::string j = good_json();
   EXPECT_NE(error_of("{").find("m.json: JSON syntax error"), std::string::npos) << error_of("{");
-  EXPECT_NE(error_of("{}").find("markers"), std::string::npos);
+  EXPECT_NE(error_of("{}").find("markers"), std::string::npos) << "a file without markers names the markers field";
   std::string missing = j;
   missing.replace(missing.find("\"eye_right_outer\": 10"), 21, "\"nose\": 10");
   EXPECT_NE(error_of(missing).find("markers.nose"), std::string::npos) << "extra name: " << error_of(missing);
@@ -58,13 +58,14 @@ TEST(Markers, FaceFrameOfCanonicalMarkers) {
   EXPECT_NEAR(f.x.x, 1.0f, 1e-3f) << "x is the character's left";
   EXPECT_GT(f.y.y, 0.99f) << "y is up (mouth to eyes)";
   EXPECT_GT(f.z.z, 0.99f) << "z is forward";
-  EXPECT_GT(f.size, 0.6f);
-  EXPECT_LT(f.size, 0.8f);
+  EXPECT_GT(f.size, 0.6f) << "face size of the canonical markers is above 0.6";
+  EXPECT_LT(f.size, 0.8f) << "face size of the canonical markers is below 0.8";
 }
 
 TEST(Markers, DetectsSwappedAndDegenerateMarkers) {
   MarkerPoints p = test::canonical_markers();
-  EXPECT_NO_THROW(check_marker_geometry(p, {0, 0, 1}, "m.json"));
+  EXPECT_NO_THROW(check_marker_geometry(p, {0, 0, 1}, "m.json"))
+      << "canonical markers facing +Z pass the geometry check";
   MarkerPoints swapped = p;
   std::swap(swapped[mouth_corner_left], swapped[mouth_corner_right]);
   std::swap(swapped[eye_left_inner], swapped[eye_right_inner]);
@@ -131,7 +132,8 @@ TEST(Markers, NoisyMarkersInPocketsAreNotSwappedButARealSwapIs) {
   ASSERT_LT(marker_normals.z, 0.0f) << "the markers' own normals point backward (the old forward direction)";
   const glm::vec3 forward = face_forward(face.positions, face.triangles, p);
   EXPECT_GT(glm::normalize(forward).z, 0.9f) << "the surface around the markers faces +Z";
-  EXPECT_NO_THROW(check_marker_geometry(p, forward, "m.json"));
+  EXPECT_NO_THROW(check_marker_geometry(p, forward, "m.json"))
+      << "the markers pass the check with the surface's forward direction";
   MarkerPoints swapped = p;
   std::swap(swapped[mouth_corner_left], swapped[mouth_corner_right]);
   std::swap(swapped[eye_left_inner], swapped[eye_right_inner]);

@@ -16,10 +16,10 @@ TEST(Mesh, WeldMergesSeamDuplicatesInFirstOccurrenceOrder) {
   std::vector<glm::vec3> p = {{0, 0, 0}, {1, 0, 0}, {0, 0, 0}, {0, 1, 0}, {-0.0f, 0, 0}};
   Weld w = weld_by_position(p);
   EXPECT_EQ(w.count, 3u) << "three distinct positions (+0 and -0 are one)";
-  EXPECT_EQ(w.rep[0], 0u);
-  EXPECT_EQ(w.rep[1], 1u);
+  EXPECT_EQ(w.rep[0], 0u) << "the first position is its own representative";
+  EXPECT_EQ(w.rep[1], 1u) << "the second position is its own representative";
   EXPECT_EQ(w.rep[2], 0u) << "duplicate maps to the first";
-  EXPECT_EQ(w.rep[3], 2u);
+  EXPECT_EQ(w.rep[3], 2u) << "the third distinct position is representative 2";
   EXPECT_EQ(w.rep[4], 0u) << "-0 welds with +0";
 }
 
@@ -28,7 +28,7 @@ TEST(Mesh, WeldedMeshDropsCollapsedTriangles) {
   m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1, 0, 0}};
   m.triangles = {{0, 1, 2}, {0, 1, 3}};
   TriMesh w = welded_mesh(m, weld_by_position(m.positions));
-  EXPECT_EQ(w.positions.size(), 3u);
+  EXPECT_EQ(w.positions.size(), 3u) << "the duplicate (1,0,0) is welded away";
   EXPECT_EQ(w.triangles.size(), 1u) << "the triangle using both copies of (1,0,0) collapses";
 }
 

@@ -39,7 +39,7 @@ TEST(Register, PullsAnOffsetCapOntoTheSphere) {
     for (const glm::vec3& q : p) sum += tree.closest(q).distance;
     return sum / double(p.size());
   };
-  EXPECT_GT(mean_distance(x), 0.07);
+  EXPECT_GT(mean_distance(x), 0.07) << "the mask starts away from the face surface";
   RegisterStats s = register_maskle(x, m, markers, face, nullptr, 1.0f, o);
   EXPECT_LT(mean_distance(x), 0.005) << "registered onto the face";
   EXPECT_GT(s.match_distance_before, 0.03f) << "after the landmark-only first round";
@@ -53,7 +53,7 @@ TEST(Register, ClosestPointRoundsNeedTheFaceTree) {
   RegisterOptions o;
   EXPECT_FALSE(uses_face_tree(o)) << "the default matches face vertices only";
   o.feature_rounds = 5;
-  EXPECT_TRUE(uses_face_tree(o));
+  EXPECT_TRUE(uses_face_tree(o)) << "feature rounds match closest surface points";
   TriMesh face = test::icosphere(3, 1.0f);
   TriMesh cap = test::icosphere(2, 1.05f);
   MarkerIndices lm;
@@ -67,11 +67,12 @@ TEST(Register, ClosestPointRoundsNeedTheFaceTree) {
   std::vector<glm::vec3> x = cap.positions;
   o.iterations = 8;
   o.max_distance = 0.5f;
-  EXPECT_THROW(register_maskle(x, m, markers, face, nullptr, 1.0f, o), Error);
+  EXPECT_THROW(register_maskle(x, m, markers, face, nullptr, 1.0f, o), Error)
+      << "closest-point rounds without a face tree are refused";
   TriangleTree tree(face.positions, face.triangles);
   RegisterStats s = register_maskle(x, m, markers, face, &tree, 1.0f, o);
-  EXPECT_EQ(s.iterations, 8);
-  EXPECT_GT(s.matched, 0u);
+  EXPECT_EQ(s.iterations, 8) << "all iterations run";
+  EXPECT_GT(s.matched, 0u) << "some mask vertices are matched";
   EXPECT_LT(s.match_distance_after, s.match_distance_before / 2) << "drawn toward the closest surface points";
 }
 
@@ -104,13 +105,13 @@ TEST(Register, SettleMarkersKeepsPreciseMarkersAndMovesFarOnes) {
   uint32_t moved = 99;
   MarkerPoints same = settle_markers(cap.positions, m, markers, face, nullptr, 1.0f, o, hint, &moved);
   EXPECT_EQ(moved, 0u) << "markers on their landmarks stay";
-  EXPECT_EQ(same, markers);
+  EXPECT_EQ(same, markers) << "markers on their landmarks are returned unchanged";
   // One marker far off (0.3 S) along the sphere: the fading pin lets its landmark stay nearer its
   // neighbours, and the marker is moved onto it.
   MarkerPoints off = markers;
   off[3] = glm::normalize(markers[3] + glm::vec3(0.3f, 0.0f, 0.0f));
   MarkerPoints settled = settle_markers(cap.positions, m, off, face, nullptr, 1.0f, o, hint, &moved);
-  EXPECT_GE(moved, 1u);
+  EXPECT_GE(moved, 1u) << "the far marker is counted as moved";
   EXPECT_GT(glm::length(settled[3] - off[3]), hint.tolerance) << "the far marker moved";
   EXPECT_LT(glm::length(settled[3] - markers[3]), glm::length(off[3] - markers[3])) << "toward the mask's own place";
   hint.tolerance = 0.0f;

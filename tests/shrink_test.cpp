@@ -16,7 +16,7 @@ TEST(Shrink, FreezesOnContactAndStaysOutsideASphere) {
   ShrinkStats s = shrink_maskle(x, mask.triangles, adj, tree, {0, 0, -1}, 1.0f);
   EXPECT_TRUE(s.converged) << "every vertex touches: " << s.frozen << " of " << s.vertex_count;
   EXPECT_LT(s.iterations, 100) << "about (2 - 1) / 0.05 steps";
-  EXPECT_GT(s.collision_queries, 0u);
+  EXPECT_GT(s.collision_queries, 0u) << "the shrink asks the collision tree";
   const float sphere_inradius = 0.995f;  // the icosphere's faces lie slightly inside the unit sphere
   for (size_t i = 0; i < x.size(); ++i) {
     float r = glm::length(x[i]);
@@ -35,9 +35,9 @@ TEST(Shrink, StopsAtTheBoundWhenItNeverTouches) {
   o.max_iterations = 50;
   std::vector<glm::vec3> x = mask.positions;
   ShrinkStats s = shrink_maskle(x, mask.triangles, adj, tree, {0, 0, -1}, 1.0f, o);
-  EXPECT_FALSE(s.converged);
+  EXPECT_FALSE(s.converged) << "a mask beside the sphere never converges";
   EXPECT_EQ(s.iterations, 50) << "bounded";
-  EXPECT_EQ(s.frozen, 0u);
+  EXPECT_EQ(s.frozen, 0u) << "no vertex froze: none touches the sphere";
 }
 
 TEST(Shrink, AThinSheetIsNotPassedThrough) {
@@ -50,6 +50,6 @@ TEST(Shrink, AThinSheetIsNotPassedThrough) {
   o.b = 1.0f;  // 1 unit per iteration: three times the distance to the plane
   std::vector<glm::vec3> x = mask.positions;
   ShrinkStats s = shrink_maskle(x, mask.triangles, adj, tree, {0, 0, -1}, 1.0f, o);
-  EXPECT_TRUE(s.converged);
+  EXPECT_TRUE(s.converged) << "every vertex stops at the plane";
   for (size_t i = 0; i < x.size(); ++i) EXPECT_GE(x[i].z, -1e-5f) << "vertex " << i << " passed through the plane";
 }

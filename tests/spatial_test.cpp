@@ -261,7 +261,7 @@ TEST(TriangleTree, RegionTreeAnswersAsTheWholeTree) {
   std::vector<glm::vec3> near;
   for (size_t v = 0; v < m.positions.size(); ++v)
     if (m.positions[v].z > 0.8f) near.push_back(m.positions[v]);  // a cap around +Z
-  ASSERT_FALSE(near.empty());
+  ASSERT_FALSE(near.empty()) << "the sphere has vertices in the +Z cap";
   TriangleTree region(m.positions, m.triangles, near, 0.1f);
   EXPECT_LT(region.region_triangles(), m.triangles.size()) << "the region is a part of the mesh";
   std::mt19937 rng(7);

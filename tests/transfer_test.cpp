@@ -92,7 +92,7 @@ TEST(Transfer, InterpolatesBetweenVerticesAndCastsBothWays) {
   TransferOptions o = rays_only();
   o.sphere_scale = 1.5f;
   TransferRun r = run(face, m, o);
-  EXPECT_EQ(r.stats.ray_hits, face.positions.size());
+  EXPECT_EQ(r.stats.ray_hits, face.positions.size()) << "every face vertex behind the mask is hit by its ray";
   for (size_t v = 0; v < face.positions.size(); ++v)
     EXPECT_NEAR(r.w[v * 3 + 1], linear_weight(face.positions[v], 1), 1e-5f)
         << "barycentric reproduces a linear field, vertex " << v;
@@ -103,8 +103,8 @@ TEST(Transfer, VerticesWithoutAHitStayOnTheRoot) {
   TriMesh face = test::grid(2, 2, 3, 4, 3, 4, 0.0f);  // beside the mask: outside the sphere
   TransferRun r = run(face, m, rays_only());
   for (size_t v = 0; v < face.positions.size(); ++v) EXPECT_EQ(r.w[v * 3], 1.0f) << "vertex " << v << " on the root";
-  EXPECT_EQ(r.stats.ray_hits, 0u);
-  EXPECT_EQ(r.stats.unweighted, face.positions.size());
+  EXPECT_EQ(r.stats.ray_hits, 0u) << "no ray hits a face beside the mask";
+  EXPECT_EQ(r.stats.unweighted, face.positions.size()) << "every vertex beside the mask is left unweighted";
 }
 
 TEST(Transfer, RobustFallbackAndInpainting) {
@@ -119,7 +119,7 @@ TEST(Transfer, RobustFallbackAndInpainting) {
   o.inpaint = true;
   o.inpaint_distance = 0.2f;
   TransferRun r = run(face, m, o);
-  EXPECT_GT(r.stats.ray_hits, 0u);
+  EXPECT_GT(r.stats.ray_hits, 0u) << "the face over the mask is hit by rays";
   EXPECT_GT(r.stats.fallback_hits + r.stats.inpainted, 0u) << "the border is filled";
   for (size_t v = 0; v < face.positions.size(); ++v) {
     float sum = r.w[v * 3] + r.w[v * 3 + 1] + r.w[v * 3 + 2];
@@ -153,7 +153,7 @@ TEST(Transfer, InpaintsSeparatePartsIndependently) {
     w2 = r.w;
   }
   EXPECT_EQ(w1, w2) << "the same weights with 1 and 2 threads";
-  EXPECT_EQ(r.stats.ray_hits, uint32_t(9 * (ny + 1)));
+  EXPECT_EQ(r.stats.ray_hits, uint32_t(9 * (ny + 1))) << "the 9 columns over the mask are ray hits";
   EXPECT_EQ(r.stats.inpainted, uint32_t(12 * (ny + 1))) << "6 columns on each side";
   const float left = in_x({x0 + 6 * step, 0, 0}, 1), right = in_x({x0 + 14 * step, 0, 0}, 1);
   for (int j = 0; j <= ny; ++j)
@@ -161,7 +161,7 @@ TEST(Transfer, InpaintsSeparatePartsIndependently) {
       if (i >= 6 && i <= 14) continue;
       const size_t v = size_t(j * (nx + 1) + i);
       EXPECT_NEAR(r.w[v * 3 + 1], i < 6 ? left : right, 1e-5f) << "column " << i << " row " << j;
-      EXPECT_NEAR(r.w[v * 3 + 2], 0.0f, 1e-6f);
+      EXPECT_NEAR(r.w[v * 3 + 2], 0.0f, 1e-6f) << "column " << i << " row " << j << ": joint b gets no weight";
     }
 }
 
@@ -183,7 +183,7 @@ TEST(Transfer, InpaintingBetweenDifferentBordersIsHarmonic) {
   const int nx = 14, ny = 10;  // x every 0.1 from -0.2: columns 5..9 (x 0.3..0.7) over the gap
   TriMesh face = test::grid(nx, ny, -0.2f, 1.2f, 0.0f, 1.0f, 0.01f);
   TransferRun r = run(face, m, inpaint_what_rays_miss(2.0f));
-  EXPECT_EQ(r.stats.inpainted, uint32_t(5 * (ny + 1)));
+  EXPECT_EQ(r.stats.inpainted, uint32_t(5 * (ny + 1))) << "the 5 columns over the gap are inpainted";
   const Adjacency adj = vertex_adjacency(uint32_t(face.positions.size()), face.triangles);
   for (int j = 0; j <= ny; ++j)
     for (int i = 5; i <= 9; ++i) {
