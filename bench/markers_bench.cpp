@@ -59,16 +59,7 @@ double fit_score(const FaceScene& face, const MarkerIndices& mk, const Maskle& m
                  const std::string& gold_file) {
   FitOptions o = fit_options_for(Method::maskle);
   FitResult r = fit_face(face.mesh, face.path, mk, maskle, o);
-  SkinnedMesh res;
-  res.mesh = face.mesh;
-  res.joint_names = r.rig.joint_names;
-  res.joint_parents = r.rig.joint_parents;
-  res.joint_positions = r.rig.joint_positions;
-  const size_t nj = res.joint_names.size(), nv = face.mesh.positions.size();
-  res.weights.assign(nv * nj, 0.0f);
-  for (size_t v = 0; v < nv; ++v)
-    for (int i = 0; i < 4; ++i) res.weights[v * nj + r.rig.joints[v][i]] += r.rig.weights[v][i];
-  return compare_skins(gold, res, gold_file, "result").mean_percent;
+  return compare_skins(gold, skinned_mesh(face.mesh, r.rig), gold_file, "result").mean_percent;
 }
 
 }  // namespace

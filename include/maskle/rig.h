@@ -37,5 +37,8 @@ struct SkinnedMesh {
 // The rig as a skinned mesh with dense weights (#V x #J, each vertex's four influences summed into
 // their joints' columns): what compare and the preview read, without a round trip through a file.
 SkinnedMesh skinned_mesh(const TriMesh& mesh, const FaceRig& rig);
+// The rig's weights as #V x #J floats (vertex_count rows; each vertex's four influences summed
+// into their joints' columns; vertices beyond the rig's rows stay zero).
+std::vector<float> dense_weights(const FaceRig& rig, size_t vertex_count);
 
 }  // namespace maskle

@@ -88,10 +88,7 @@ int run_fit(const FitArgs& a) {
   Maskle maskle;
   {
     StageTimer st(stages, progress, "load");
-    FaceLoadOptions lo;
-    lo.mesh_name = a.mesh;
-    lo.node_name = a.node;
-    face = load_face(a.input, lo);
+    face = load_face(a.input, FaceLoadOptions{a.mesh, a.node});
     if (!a.markers.empty()) markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
     maskle = load_maskle(maskle_path);
     check_rig_write_options(face, maskle.joint_names, write_options);

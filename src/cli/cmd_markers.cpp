@@ -43,10 +43,7 @@ int run_markers(const MarkersArgs& a) {
   Maskle maskle;
   {
     StageTimer st(stages, progress, "load");
-    FaceLoadOptions lo;
-    lo.mesh_name = a.mesh;
-    lo.node_name = a.node;
-    face = load_face(a.input, lo);
+    face = load_face(a.input, FaceLoadOptions{a.mesh, a.node});
     maskle = load_maskle(maskle_path);
     count_loaded(st, face, maskle);
   }

@@ -222,12 +222,7 @@ void finish_fit(Rig& rig, const std::string& file, const Maskle& maskle, bool se
   rig.stages.insert(rig.stages.end(), rig.result.stages.begin(), rig.result.stages.end());
   rig.warnings = rig.result.warnings;
   rig.all_warnings.insert(rig.all_warnings.end(), rig.warnings.begin(), rig.warnings.end());
-  const FaceRig& r = rig.result.rig;
-  const size_t joints = r.joint_names.size();
-  rig.weights = std::make_shared<std::vector<float>>(mesh.positions.size() * joints, 0.0f);
-  std::vector<float>& w = *rig.weights;
-  for (size_t v = 0; v < r.joints.size(); ++v)
-    for (int k = 0; k < 4; ++k) w[v * joints + r.joints[v][k]] += r.weights[v][k];
+  rig.weights = std::make_shared<std::vector<float>>(dense_weights(rig.result.rig, mesh.positions.size()));
 }
 
 std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_arg_in, const py::object& maskle_arg_in,
