@@ -187,6 +187,24 @@ if(MASKLE_BUILD_PYTHON)
   endif()
 endif()
 
+# ---- the Blender add-on ------------------------------------------------------------------------
+# src/blender/maskle_blender (docs/blender.md), zipped for Blender's "Install..." into
+# build/blender/maskle_blender.zip. It imports the Python module above.
+file(GLOB MASKLE_BLENDER_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/blender/maskle_blender/*.py)
+set(MASKLE_BLENDER_ZIP ${CMAKE_CURRENT_BINARY_DIR}/blender/maskle_blender.zip)
+set(MASKLE_BLENDER_ZIP_FILES)
+foreach(f ${MASKLE_BLENDER_FILES})
+  get_filename_component(n ${f} NAME)
+  list(APPEND MASKLE_BLENDER_ZIP_FILES maskle_blender/${n})
+endforeach()
+add_custom_command(OUTPUT ${MASKLE_BLENDER_ZIP}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_CURRENT_BINARY_DIR}/blender
+  COMMAND ${CMAKE_COMMAND} -E tar cf ${MASKLE_BLENDER_ZIP} --format=zip ${MASKLE_BLENDER_ZIP_FILES}
+  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/src/blender
+  DEPENDS ${MASKLE_BLENDER_FILES}
+  COMMENT "Zipping the Blender add-on into ${MASKLE_BLENDER_ZIP}")
+add_custom_target(maskle_blender_zip ALL DEPENDS ${MASKLE_BLENDER_ZIP})
+
 if(MASKLE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
@@ -200,6 +218,18 @@ if(MASKLE_BUILD_TESTS)
     add_test(NAME python_module COMMAND sh -c
              "echo 'python_module skipped: the Python module was not built (install python3-dev pybind11-dev)'; exit 77")
     set_tests_properties(python_module PROPERTIES SKIP_RETURN_CODE 77)
+  endif()
+  # The Blender add-on in Debian's Blender (tests/e2e/blender_addon_e2e.sh): needs the module; a
+  # missing Blender fails.
+  if(MASKLE_PYTHON_MODULE_DIR)
+    add_test(NAME e2e_blender_addon
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tests/e2e/blender_addon_e2e.sh $<TARGET_FILE:maskle>
+                     ${CMAKE_CURRENT_SOURCE_DIR} $<TARGET_FILE_DIR:maskle_python> ${MASKLE_BLENDER_ZIP})
+    set_tests_properties(e2e_blender_addon PROPERTIES TIMEOUT 600)
+  else()
+    add_test(NAME e2e_blender_addon COMMAND sh -c
+             "echo 'e2e_blender_addon skipped: the Python module was not built (install python3-dev pybind11-dev)'; exit 77")
+    set_tests_properties(e2e_blender_addon PROPERTIES SKIP_RETURN_CODE 77)
   endif()
 endif()
 if(MASKLE_BUILD_BENCH)

@@ -130,6 +130,16 @@ def main():
     if V != len(source):
         fail(f"the mesh '{face.name}' has {V} vertices, the input face {len(source)}")
 
+    summary = check_pose(arm, face, source, markers)
+    print(f"blender_check: Blender {bpy.app.version_string}: {summary}")
+    print("blender_check: ok")
+
+
+def check_pose(arm, face, source, markers):
+    """What a user sees of the rig: the facial bones' vertex groups, the rest pose equal to `source`
+    (world positions in the mesh's vertex order), the jaw and the brows posed. `markers` index the
+    mesh's vertices. Returns a one-line summary; fails with a message."""
+    V = len(face.data.vertices)
     groups = {g.name: g.index for g in face.vertex_groups}
     missing = [b for b in FACIAL if b not in groups]
     if missing:
@@ -222,13 +232,13 @@ def main():
     brow_up = float(-down(brow_posed, brow).mean())
     brow_lips = moved(brow_posed, numpy.concatenate([lower, upper, chin]))
     parents = ", ".join(f"{b.name}<{b.parent.name}" for b in arm.data.bones if b.parent and b.parent.parent)
-    print(f"blender_check: Blender {bpy.app.version_string}: armature '{arm.name}' with {len(arm.data.bones)} bones"
-          + (f" ({parents})" if parents else "") + f", mesh '{face.name}' with {V} vertices and groups "
-          + ", ".join(f"{b}={counts[b]}" for b in FACIAL)
-          + f"; rest pose error {rest_error:.2g} m; jaw +20 deg: lower lip ({len(lower)} vertices) down {mm(lower_mean)} mm"
-          f" mean, {lower_movers} move, its marker down {mm(marker_down)} mm, chin ({len(chin)}) down {mm(chin_mean)} mm,"
-          f" upper lip ({len(upper)}) {mm(jaw_upper)} mm and brows ({len(brow)}) {mm(jaw_brows)} mm at most;"
-          f" brows up {mm(0.1 * mouth_width)} mm: brows up {mm(brow_up)} mm mean, lips and chin {mm(brow_lips)} mm at most")
+    summary = (f"armature '{arm.name}' with {len(arm.data.bones)} bones" + (f" ({parents})" if parents else "")
+               + f", mesh '{face.name}' with {V} vertices and groups " + ", ".join(f"{b}={counts[b]}" for b in FACIAL)
+               + f"; rest pose error {rest_error:.2g} m; jaw +20 deg: lower lip ({len(lower)} vertices) down"
+               f" {mm(lower_mean)} mm mean, {lower_movers} move, its marker down {mm(marker_down)} mm, chin ({len(chin)})"
+               f" down {mm(chin_mean)} mm, upper lip ({len(upper)}) {mm(jaw_upper)} mm and brows ({len(brow)})"
+               f" {mm(jaw_brows)} mm at most; brows up {mm(0.1 * mouth_width)} mm: brows up {mm(brow_up)} mm mean,"
+               f" lips and chin {mm(brow_lips)} mm at most")
     if not lower_mean > 0.02 * mouth_width:
         fail(f"opening the jaw moves the lower lip down only {mm(lower_mean)} mm on average")
     if not lower_movers * 2 >= len(lower):
@@ -245,7 +255,8 @@ def main():
         fail(f"raising the brow bones moves the brows up only {mm(brow_up)} mm on average")
     if not brow_lips < 0.1 * brow_up:
         fail(f"the lips or the chin move {mm(brow_lips)} mm with the brows")
-    print("blender_check: ok")
+    return summary
 
 
-main()
+if __name__ == "__main__":
+    main()
