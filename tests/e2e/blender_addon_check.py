@@ -15,6 +15,7 @@ import os
 import struct
 import sys
 
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import blender_check  # noqa: E402  (sets the numpy.bool shim Blender's glTF importer needs)
 from blender_check import FACIAL, evaluated, gltf_to_blender, input_positions, node_matrix  # noqa: E402
@@ -323,13 +324,18 @@ def main():
     json.dump({"markers": {**local_markers, "eye_left_inner": V + 7}}, open(bad, "w"))
     rig_error("a marker index outside the mesh", "eye_left_inner", markers_path=bad)
     rig_error("a file and the search at once", "not both", markers_path=bad, auto_markers=True)
+    missing_maskle = os.path.join(tmp, "no_such_maskle.glb")
+    rig_error("a missing Maskle", missing_maskle, auto_markers=True, maskle_path=missing_maskle)
 
     # 3. A markers file (the same markers, this mesh's indices): the same rig as from the groups.
     good = os.path.join(tmp, "markers.json")
     json.dump({"markers": local_markers}, open(good, "w"))
     for g in [g for g in face.vertex_groups if g.name in local_markers]:
         face.vertex_groups.remove(g)
+    bpy.ops.object.mode_set(mode="EDIT")  # the operator leaves edit mode itself
     arm_file = rig_face("markers file", markers_path=good)
+    if face.mode != "OBJECT":
+        fail(f"the mesh is left in {face.mode} mode")
     check_bound("markers file", face, arm_file, cli_names, cli_parents)
     if face.modifiers[0].object != arm_file or len(face.modifiers) != 1:
         fail("rigging again does not replace the Armature modifier")
