@@ -204,7 +204,8 @@ def check_bound(label, face, arm, cli_names, cli_parents):
         fail(f"{label}: lower_lip does not hang under jaw")
     mods = [m for m in face.modifiers if m.type == "ARMATURE"]
     if len(mods) != 1 or mods[0].object != arm:
-        fail(f"{label}: the mesh has the Armature modifiers {[(m.name, m.object) for m in mods]}, want one on '{arm.name}'")
+        fail(f"{label}: the mesh has the Armature modifiers {[(m.name, m.object) for m in mods]},"
+             f" want one on '{arm.name}'")
     missing = [n for n in cli_names if n not in face.vertex_groups]
     if missing:
         fail(f"{label}: the mesh has no vertex groups {missing}")

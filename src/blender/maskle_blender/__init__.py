@@ -35,8 +35,9 @@ MARKER_NAMES = (
 MODIFIER_NAME = "Maskle"
 
 
-class MarkerGroupError(ValueError):
-    """The mesh's marker vertex groups are missing or do not hold one vertex each."""
+class MarkersError(ValueError):
+    """The markers asked for cannot be had: a marker vertex group missing or not of one vertex, or
+    a markers file and the search asked for at once."""
 
 
 # The fit works in glTF's frame (+Y up, the face looking along +Z), the one a first guess of the
@@ -72,7 +73,7 @@ def group_markers(obj):
     index = {g.name: g.index for g in obj.vertex_groups}
     missing = [n for n in MARKER_NAMES if n not in index]
     if missing:
-        raise MarkerGroupError(
+        raise MarkersError(
             f"the mesh '{obj.name}' has no vertex group {', '.join(missing)}: assign one vertex to each of the "
             "ten marker groups, or give a markers file, or find the markers automatically"
         )
@@ -85,7 +86,7 @@ def group_markers(obj):
     for name in MARKER_NAMES:
         vertices = members[index[name]]
         if len(vertices) != 1:
-            raise MarkerGroupError(
+            raise MarkersError(
                 f"the mesh '{obj.name}': the vertex group {name} holds {len(vertices)} vertices; a marker group "
                 "holds exactly one"
             )
@@ -212,7 +213,7 @@ class MASKLE_OT_rig_face(bpy.types.Operator):
             bpy.ops.object.mode_set(mode="OBJECT")
         try:
             if self.auto_markers and self.markers_path:
-                raise MarkerGroupError("give a markers file or find the markers automatically, not both")
+                raise MarkersError("give a markers file or find the markers automatically, not both")
             if self.auto_markers:
                 markers, source = None, "found automatically"
             elif self.markers_path:
@@ -223,7 +224,7 @@ class MASKLE_OT_rig_face(bpy.types.Operator):
             positions, triangles = face_arrays(obj)
             maskle_path = bpy.path.abspath(self.maskle_path) if self.maskle_path else None
             rig = maskle.fit_arrays(positions, triangles, markers=markers, maskle=maskle_path)
-        except (MarkerGroupError, maskle.InputError, maskle.FitError, maskle.OutputError) as e:
+        except (MarkersError, maskle.InputError, maskle.FitError, maskle.OutputError) as e:
             self.report({"ERROR"}, f"maskle: {e}")
             return {"CANCELLED"}
         arm = build_rig(context, obj, rig, positions)
