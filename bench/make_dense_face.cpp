@@ -10,10 +10,13 @@
 // An edge point is the 2-term sum (n-k) * a + k * b (commutative, so both triangles of an edge,
 // and both copies of a seam edge, get bit-identical positions: welding still finds every seam).
 //
-//   make_dense_face -i face.glb -m markers.json -o DIR [--split K | --times N | --target-vertices V]
+//   make_dense_face -i face.glb -m markers.json -o DIR [--split K | --times N | --target-vertices V |
+//                   --subdivide N]
 //
-// --times N is K = 2^N (N midpoint 1 -> 4 splits); --target-vertices picks the K whose vertex
-// count is closest to V. Prints "vertices <count> triangles <count> split <K>".
+// --times N is K = 2^N (the flat split with the surface of N midpoint 1 -> 4 splits);
+// --target-vertices picks the K whose vertex count is closest to V; --subdivide N applies N
+// midpoint 1 -> 4 passes one after the other (the same surface as --times N, in the vertex and
+// triangle order of repeated subdivision). Prints "vertices <count> triangles <count> split <K>".
 //
 // bench_stages.cpp includes this file with MASKLE_DENSE_FACE_NO_MAIN for split() and write_glb().
 #include <cmath>
@@ -146,6 +149,40 @@ inline maskle::TriMesh split(const maskle::TriMesh& in, uint32_t k) {
   return out;
 }
 
+// One 1 -> 4 midpoint subdivision pass, repeated `passes` times (what a DCC's "subdivide" does):
+// each pass keeps the vertices, appends one vertex per edge at its midpoint (edges in
+// first-occurrence order; 0.5 (a + b) is symmetric, so seam copies stay bit-identical) and
+// replaces each triangle (a, b, c) by its four, in place. The surface is the flat split's (K =
+// 2^passes), with the vertex and triangle order of repeated subdivision.
+inline maskle::TriMesh midpoint_split(const maskle::TriMesh& in, uint32_t passes) {
+  maskle::TriMesh m = in;
+  const bool normals = m.normals.size() == m.positions.size();
+  for (uint32_t pass = 0; pass < passes; ++pass) {
+    const uint32_t nv = uint32_t(m.positions.size());
+    const Edges edges = edges_of(m.triangles);
+    if (uint64_t(nv) + edges.list.size() > 0xffffffffull) throw std::runtime_error("too many vertices for 32-bit indices");
+    for (const auto& [a, b] : edges.list) {
+      m.positions.push_back(0.5f * (m.positions[a] + m.positions[b]));
+      if (normals) {
+        const glm::vec3 n = m.normals[a] + m.normals[b];
+        const float l = glm::length(n);
+        m.normals.push_back(l > 0.0f ? n / l : n);
+      }
+    }
+    std::vector<glm::uvec3> tris;
+    tris.reserve(m.triangles.size() * 4);
+    for (const glm::uvec3& t : m.triangles) {
+      const uint32_t ab = nv + edges.of(t.x, t.y), bc = nv + edges.of(t.y, t.z), ca = nv + edges.of(t.z, t.x);
+      tris.emplace_back(t.x, ab, ca);
+      tris.emplace_back(ab, t.y, bc);
+      tris.emplace_back(ca, bc, t.z);
+      tris.emplace_back(ab, bc, ca);
+    }
+    m.triangles.swap(tris);
+  }
+  return m;
+}
+
 // The K whose split vertex count is closest to `target`.
 inline uint32_t split_for_target(const maskle::TriMesh& in, uint64_t target) {
   const Edges e = edges_of(in.triangles);
@@ -236,6 +273,7 @@ int main(int argc, char** argv) {
   std::string input, markers_path, out_dir;
   uint32_t k = 0;
   uint64_t target = 0;
+  uint32_t passes = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -257,10 +295,12 @@ int main(int argc, char** argv) {
       k = 1u << std::stoul(next());
     else if (a == "--target-vertices")
       target = std::stoull(next());
+    else if (a == "--subdivide")
+      passes = uint32_t(std::stoul(next()));
     else {
       std::fprintf(stderr,
                    "usage: make_dense_face -i face.glb -m markers.json -o DIR [--split K | --times N | "
-                   "--target-vertices V]\n");
+                   "--target-vertices V | --subdivide N]\n");
       return 1;
     }
   }
@@ -271,8 +311,9 @@ int main(int argc, char** argv) {
   try {
     const maskle::FaceScene face = maskle::load_face(input);
     const maskle::MarkerIndices markers = maskle::load_markers(markers_path, uint32_t(face.mesh.positions.size()));
+    if (passes > 0) k = 1u << passes;
     if (k == 0) k = target > 0 ? dense::split_for_target(face.mesh, target) : 2;
-    const maskle::TriMesh out = dense::split(face.mesh, k);
+    const maskle::TriMesh out = passes > 0 ? dense::midpoint_split(face.mesh, passes) : dense::split(face.mesh, k);
     if (!out_dir.empty() && out_dir.back() != '/') out_dir += '/';
     dense::write_glb(out, out_dir + "face.glb");
     // The original vertices come first with their indices: the markers are unchanged.

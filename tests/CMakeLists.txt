@@ -13,6 +13,7 @@ add_executable(maskle_tests
   mesh_test.cpp
   markers_test.cpp
   maskle_asset_test.cpp
+  file_util_test.cpp
   gltf_parse_test.cpp
   gltf_read_face_test.cpp
   gltf_compressed_test.cpp

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cstring>
+#include <ostream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -95,13 +96,14 @@ void write_model(Model model, const std::string& path) {
   embed_images(model);
   tinygltf::TinyGLTF writer;
   writer.SetImageWriter(keep_image_uri, nullptr);
-  std::ostringstream out;
-  if (ext == ".glb") {
-    if (!writer.WriteGltfSceneToStream(&model, out, false, true))
-      throw Error(ExitCode::output, path, "", "cannot serialise the glTF model");
-    write_file_atomic(path, out.str());
+  if (ext == ".glb") {  // streamed into the file: no copy of the output in memory
+    write_file_atomic(path, [&](std::ostream& out) {
+      if (!writer.WriteGltfSceneToStream(&model, out, false, true))
+        throw Error(ExitCode::output, path, "", "cannot serialise the glTF model");
+    });
     return;
   }
+  std::ostringstream out;
   // .gltf: serialise without the buffer bytes, then point buffer 0 at the .bin file.
   std::vector<unsigned char> bin;
   bin.swap(model.buffers[0].data);
@@ -112,7 +114,9 @@ void write_model(Model model, const std::string& path) {
   const std::string bin_name = file.substr(0, file.size() - ext.size()) + ".bin";
   doc["buffers"][0]["byteLength"] = bin.size();
   doc["buffers"][0]["uri"] = bin_name;
-  write_file_atomic(directory_of(path) + bin_name, std::string(bin.begin(), bin.end()));
+  write_file_atomic(directory_of(path) + bin_name, [&](std::ostream& o) {
+    o.write(reinterpret_cast<const char*>(bin.data()), std::streamsize(bin.size()));
+  });
   write_file_atomic(path, doc.dump(2) + "\n");
 }
 
