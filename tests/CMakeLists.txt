@@ -65,6 +65,10 @@ add_test(NAME e2e_codec COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/codec_e2e.s
 set_tests_properties(e2e_codec PROPERTIES TIMEOUT 600)
 add_test(NAME e2e_markers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/markers_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_markers PROPERTIES TIMEOUT 600)
+# A real single-node Slurm (munged, slurmctld, slurmd from a temporary folder) runs docs/slurm/*.sbatch:
+# a job array and its merge, a cancelled shard resubmitted. Needs root and slurm-wlm, munge.
+add_test(NAME e2e_slurm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/slurm_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e_slurm PROPERTIES TIMEOUT 600)
 # The scripts find the benchmark cases through the environment (tests/e2e/lib.sh).
-set_tests_properties(e2e_cli e2e_clients e2e_batch e2e_robust e2e_codec e2e_markers PROPERTIES
+set_tests_properties(e2e_cli e2e_clients e2e_batch e2e_robust e2e_codec e2e_markers e2e_slurm PROPERTIES
                      ENVIRONMENT "MASKLE_BENCH_DIR=${MASKLE_BENCH_DIR}")

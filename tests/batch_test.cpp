@@ -100,7 +100,9 @@ TEST(BatchManifestJson, ErrorsNameTheFileAndTheField) {
       {R"({"characters": [{"name": "a", "face": "f", "markers": "m", "output": "o", "colour": "red"}]})",
        "characters[0].colour"},
       {R"({"characters": [{"name": "a", "face": "f", "markers": "m", "output": ""}]})", "characters[0].output"},
-      {R"({"characters": [{"name": null, "face": "f", "markers": "m", "output": "o"}]})", "characters[0].name"},
+      {R"({"characters": [{"name": 3, "face": "f", "markers": "m", "output": "o"}]})", "characters[0].name"},
+      {R"({"characters": [{"face": "f1", "output": "a/x.glb"}, {"face": "f2", "output": "b/x.gltf"}]})",
+       "characters[1].name"},
       {R"({"characters": [{"name": "a", "face": "f", "markers": "m", "output": "o", "gold": 1}]})",
        "characters[0].gold"},
       {R"({"characters": [{"name": "a", "face": "f1", "markers": "m", "output": "o1"},
@@ -166,6 +168,30 @@ TEST(BatchManifest, MarkersMayBeLeftOut) {
   EXPECT_EQ(n.entries[0].markers, "") << "no markers column: found automatically";
 }
 
+TEST(BatchManifest, ANameLeftOutIsTheOutputsFileStem) {
+  const Manifest c = parse_manifest_csv("face,output\nf.glb,out/alice.glb\ng.glb,out/bob.gltf\n", "m.csv", "d");
+  ASSERT_EQ(c.entries.size(), 2u) << "a CSV without a name column parsed";
+  EXPECT_EQ(c.entries[0].name, "alice") << "no name column: the output's stem";
+  EXPECT_EQ(c.entries[1].name, "bob") << "the stem of a .gltf output";
+  EXPECT_EQ(c.entries[0].output, "d/out/alice.glb") << "the output is still resolved";
+  const Manifest e = parse_manifest_csv("name,face,output\n,f.glb,out/carol.glb\ndan,g.glb,out/x.glb\n", "m.csv", "");
+  EXPECT_EQ(e.entries[0].name, "carol") << "an empty name cell: the output's stem";
+  EXPECT_EQ(e.entries[1].name, "dan") << "a given name is kept";
+  const Manifest j = parse_manifest_json(
+      R"({"characters": [{"face": "f.glb", "output": "o/erin.glb"}, {"name": null, "face": "g.glb",
+          "output": "o/frank.glb"}]})",
+      "m.json", "");
+  EXPECT_EQ(j.entries[0].name, "erin") << "a JSON entry without a name: the output's stem";
+  EXPECT_EQ(j.entries[1].name, "frank") << "a null name: the output's stem";
+  const Error dup = error_of([] { parse_manifest_csv("face,output\nf.glb,a/x.glb\ng.glb,b/x.glb\n", "m.csv", ""); });
+  EXPECT_EQ(dup.field(), "line 3: name") << "two outputs with one stem are two entries with one name";
+  EXPECT_NE(dup.message().find("file stem"), std::string::npos)
+      << "says the name came from the output: " << dup.message();
+  const Error clash =
+      error_of([] { parse_manifest_csv("name,face,output\nx,f.glb,a.glb\n,g.glb,b/x.glb\n", "m.csv", ""); });
+  EXPECT_EQ(clash.field(), "line 3: name") << "a stem that is another entry's given name";
+}
+
 TEST(BatchManifestCsv, ErrorsNameTheLineAndTheColumn) {
   struct Case {
     const char* text;
@@ -175,7 +201,8 @@ TEST(BatchManifestCsv, ErrorsNameTheLineAndTheColumn) {
       {"", "line 1"},
       {"name,face,markers,output,colour\n", "line 1"},
       {"name,face,markers,output,face\n", "line 1"},
-      {"name,face,markers\nx,f,m\n", "line 1"},  // no output column
+      {"name,face,markers\nx,f,m\n", "line 1"},    // no output column
+      {"name,markers,output\nx,m,o\n", "line 1"},  // no face column
       {"name,face,markers,output\nx,f,m,o\ny,f,m\n", "line 3"},
       {"name,face,markers,output\nx,f,m,o\ny,,m,o2\n", "line 3: face"},
       {"name,face,markers,output\nx,\"f\nf\",m,o\ny,,m,o2\n", "line 4: face"},  // line numbers count quoted newlines
@@ -422,6 +449,44 @@ TEST(BatchSummaryJson, ParseErrorsNameTheField) {
   no_score_field["characters"][0]["score"].erase("rest");
   EXPECT_EQ(error_of([&] { parse_summary(no_score_field.dump(), "s.json"); }).field(), "characters[0].score.rest")
       << "a missing score field is named with its path";
+}
+
+// ---- the gate --------------------------------------------------------------------------------------
+
+TEST(BatchGate, AMergeJudgesTheItemsByItsOwnGate) {
+  BatchSummary s = sample_summary();  // max_mean 2.5: alice (3.125 %) exceeds it
+  BatchItem skipped = item(9, "dave", BatchStatus::skipped);
+  skipped.reason = "output newer than its inputs";
+  skipped.has_score = true;
+  skipped.score.case_mean = 1.0;
+  s.items.push_back(skipped);
+  ASSERT_EQ(batch_exit_code(s), int(ExitCode::batch)) << "bob failed";
+  s.items.erase(s.items.begin() + 1);  // without bob: the gate decides
+  ASSERT_EQ(batch_exit_code(s), int(ExitCode::gate)) << "alice exceeds 2.5 %";
+
+  apply_gate(s, 5.0);
+  EXPECT_DOUBLE_EQ(s.max_mean, 5.0) << "the summary records the new gate";
+  EXPECT_FALSE(s.items[0].gate_exceeded) << "3.125 % is under 5 %";
+  EXPECT_EQ(s.items[0].reason, "") << "the old gate's message is taken out of the reason";
+  EXPECT_EQ(batch_exit_code(s), 0) << "nothing exceeds the new gate";
+
+  apply_gate(s, 0.5);
+  EXPECT_TRUE(s.items[0].gate_exceeded) << "3.125 % exceeds 0.5 %";
+  EXPECT_EQ(s.items[0].reason, "facial mean 3.12% exceeds --max-mean 0.50%") << "the new gate's message";
+  EXPECT_TRUE(s.items[2].gate_exceeded) << "a skipped character is judged from its score";
+  EXPECT_EQ(s.items[2].reason, "output newer than its inputs; facial mean 1.00% exceeds --max-mean 0.50%")
+      << "the gate's message follows the skip reason";
+  EXPECT_FALSE(s.items[1].gate_exceeded) << "carol has no score";
+  EXPECT_EQ(batch_exit_code(s), int(ExitCode::gate)) << "the new gate is exceeded";
+
+  apply_gate(s, 2.0);
+  EXPECT_EQ(s.items[2].reason, "output newer than its inputs") << "only the gate's part of the reason goes";
+  EXPECT_FALSE(s.items[2].gate_exceeded) << "1 % is under 2 %";
+  apply_gate(s, -1.0);
+  EXPECT_LT(s.max_mean, 0.0) << "no gate";
+  EXPECT_FALSE(s.items[0].gate_exceeded) << "without a gate nothing exceeds";
+  EXPECT_EQ(s.items[0].reason, "") << "without a gate no gate message";
+  EXPECT_EQ(batch_exit_code(s), 0) << "ok without a gate";
 }
 
 // ---- merging shard summaries -----------------------------------------------------------------------

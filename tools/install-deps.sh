@@ -12,6 +12,9 @@ packages=(cmake g++ make pkg-config libtinygltf-dev libglm-dev libembree-dev lib
 packages+=(python3-dev pybind11-dev python3-pytest)
 # Blender (Debian's 3.4) runs the glTF import check of the clients e2e (tests/e2e/blender_check.py).
 packages+=(blender)
+# A single-node Slurm and its authentication daemon run the farm e2e (tests/e2e/slurm_e2e.sh) from a
+# temporary folder of its own; it uses neither their system services nor their files under /etc.
+packages+=(slurm-wlm munge)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

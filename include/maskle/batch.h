@@ -25,14 +25,15 @@ struct Manifest {
   std::vector<BatchEntry> entries;  // in manifest order
 };
 
-// {"characters": [{"name", "face", "markers"?, "maskle"?, "output", "gold"?}, ...]}. Throws
+// {"characters": [{"name"?, "face", "markers"?, "maskle"?, "output", "gold"?}, ...]}; a name left out
+// (or null, or empty) is the output's file stem. Throws
 // Error(input, file, "characters[3].face") for syntax errors, missing or non-string fields, unknown
 // fields, duplicate names or outputs, an output that is another entry's input. `base_dir` is prepended to relative
 // paths ("" keeps them).
 Manifest parse_manifest_json(const std::string& text, const std::string& file, const std::string& base_dir);
-// CSV: a header row naming the columns (name, face, output required; markers, maskle, gold
-// optional; any order), one row per character, empty cells for absent optional values, RFC 4180
-// double quotes. Errors name "line N" and the column, e.g. Error(input, file, "line 4: face").
+// CSV: a header row naming the columns (face, output required; name, markers, maskle, gold
+// optional, a name left out the output's file stem; any order), one row per character, empty cells for absent optional
+// values, RFC 4180 double quotes. Errors name "line N" and the column, e.g. Error(input, file, "line 4: face").
 Manifest parse_manifest_csv(const std::string& text, const std::string& file, const std::string& base_dir);
 // Reads `path` (CSV when it ends in .csv, JSON otherwise), relative paths against its directory.
 Manifest load_manifest(const std::string& path);
@@ -90,6 +91,14 @@ struct BatchSummary {
   std::vector<BatchItem> items;  // ascending manifest index
   std::vector<size_t> missing;   // merged: manifest indices no shard reported
 };
+
+// The --max-mean gate of one scored item: gate_exceeded is score.case_mean > max_mean (never without
+// a score or with max_mean < 0), and the gate's message ("facial mean 3.21% exceeds --max-mean
+// 3.00%") ends the reason. `previous_max_mean` is the gate the item was judged by before (< 0: none):
+// its message is taken out of the reason first, so that a merge can judge shards by another gate.
+void apply_gate(BatchItem& item, double max_mean, double previous_max_mean = -1.0);
+// Judges every item of `s` by `max_mean` instead of s.max_mean, and records it as s.max_mean.
+void apply_gate(BatchSummary& s, double max_mean);
 
 // 6 (ExitCode::batch) if any item failed or any entry is missing, else 5 (ExitCode::gate) if any
 // exceeded the gate, else 0.

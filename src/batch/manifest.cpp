@@ -26,8 +26,9 @@ using json = nlohmann::ordered_json;
 
 const char* const kFields[] = {"name", "face", "markers", "maskle", "output", "gold"};
 
-// markers, maskle and gold may be left out: markers found automatically, the default Maskle, no score.
-bool required_field(const std::string& f) { return f != "markers" && f != "maskle" && f != "gold"; }
+// Only face and output are required: a name left out is the output's file stem, markers left out are
+// found automatically, no maskle is the default Maskle, no gold no score.
+bool required_field(const std::string& f) { return f == "face" || f == "output"; }
 
 std::string resolve(const std::string& base_dir, const std::string& p) {
   if (p.empty() || p[0] == '/' || base_dir.empty()) return p;
@@ -44,19 +45,23 @@ std::string* field_of(BatchEntry& e, const std::string& f) {
   return nullptr;
 }
 
-// Resolves the paths and checks names and outputs are unique. where(k) names entry k in errors
-// ("characters[3]", "line 5"), `sep` joins it to the field.
+// Names the entries without a name after their output's file stem, resolves the paths and checks
+// names and outputs are unique. where(k) names entry k in errors ("characters[3]", "line 5"), `sep`
+// joins it to the field.
 void finish_manifest(Manifest& m, const std::string& base_dir, const std::function<std::string(size_t)>& where,
                      const std::string& sep) {
   std::map<std::string, size_t> names, outputs;
   auto key = [](const std::string& p) { return fs::path(p).lexically_normal().string(); };
   for (size_t k = 0; k < m.entries.size(); ++k) {
     BatchEntry& e = m.entries[k];
+    const bool unnamed = e.name.empty();
+    if (unnamed) e.name = fs::path(e.output).stem().string();
     for (std::string* p : {&e.face, &e.markers, &e.maskle, &e.output, &e.gold}) *p = resolve(base_dir, *p);
     auto n = names.emplace(e.name, k);
     if (!n.second)
       throw input_error(m.path, where(k) + sep + "name",
-                        "'" + e.name + "' is also the name of " + where(n.first->second));
+                        "'" + e.name + "'" + (unnamed ? " (the output's file stem)" : "") + " is also the name of " +
+                            where(n.first->second));
     auto o = outputs.emplace(key(e.output), k);
     if (!o.second)
       throw input_error(m.path, where(k) + sep + "output",
@@ -166,7 +171,8 @@ Manifest parse_manifest_json(const std::string& text, const std::string& file, c
 
 Manifest parse_manifest_csv(const std::string& text, const std::string& file, const std::string& base_dir) {
   auto rows = csv_rows(text, file);
-  if (rows.empty()) throw input_error(file, "line 1", "no header row (expected name,face,markers,maskle,output,gold)");
+  if (rows.empty())
+    throw input_error(file, "line 1", "no header row (expected face,output and any of name,markers,maskle,gold)");
   const std::vector<std::string>& header = rows[0].second;
   std::vector<std::string> columns;
   for (const std::string& h : header) {

@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -77,12 +76,7 @@ void score(BatchItem& item, double max_mean) {
   item.has_score = true;
   if (item.vertices == 0) item.vertices = r.vertices;
   item.score = {r.mean_percent, r.rest_percent, r.max_abs, r.dominant_agreement, r.scored};
-  if (max_mean >= 0.0 && r.mean_percent > max_mean) {
-    item.gate_exceeded = true;
-    char buf[128];
-    std::snprintf(buf, sizeof buf, "facial mean %.2f%% exceeds --max-mean %.2f%%", r.mean_percent, max_mean);
-    item.reason = item.reason.empty() ? std::string(buf) : item.reason + "; " + buf;
-  }
+  apply_gate(item, max_mean);
 }
 
 void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_options, double max_mean) {

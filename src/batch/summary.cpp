@@ -3,6 +3,7 @@
 #include "maskle/batch.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <map>
 #include <string>
 #include <vector>
@@ -27,10 +28,40 @@ json score_json(const BatchScore& s) {
 
 }  // namespace
 
-// ---- statuses and the exit code ----------------------------------------------------------------
+// ---- statuses, the gate and the exit code -------------------------------------------------------
 
 const char* status_name(BatchStatus s) {
   return s == BatchStatus::ok ? "ok" : s == BatchStatus::skipped ? "skipped" : "failed";
+}
+
+namespace {
+
+std::string gate_message(double mean, double max_mean) {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "facial mean %.2f%% exceeds --max-mean %.2f%%", mean, max_mean);
+  return buf;
+}
+
+}  // namespace
+
+void apply_gate(BatchItem& item, double max_mean, double previous_max_mean) {
+  if (item.gate_exceeded && previous_max_mean >= 0.0) {  // take the previous gate's words out of the reason
+    const std::string old = gate_message(item.score.case_mean, previous_max_mean);
+    if (item.reason == old)
+      item.reason.clear();
+    else if (item.reason.size() > old.size() + 2 &&
+             item.reason.compare(item.reason.size() - old.size() - 2, std::string::npos, "; " + old) == 0)
+      item.reason.resize(item.reason.size() - old.size() - 2);
+  }
+  item.gate_exceeded = item.has_score && max_mean >= 0.0 && item.score.case_mean > max_mean;
+  if (!item.gate_exceeded) return;
+  const std::string message = gate_message(item.score.case_mean, max_mean);
+  item.reason = item.reason.empty() ? message : item.reason + "; " + message;
+}
+
+void apply_gate(BatchSummary& s, double max_mean) {
+  for (BatchItem& i : s.items) apply_gate(i, max_mean, s.max_mean);
+  s.max_mean = max_mean;
 }
 
 int batch_exit_code(const BatchSummary& s) {

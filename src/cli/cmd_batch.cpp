@@ -91,18 +91,19 @@ int run_merge(const BatchArgs& a) {
   if (!a.manifest.empty())
     throw Error(ExitCode::usage, "", "--merge-summaries", "takes summaries, not a manifest ('" + a.manifest + "')");
   if (a.summary.empty()) throw Error(ExitCode::usage, "", "--summary", "--merge-summaries needs --summary OUT.json");
-  if (a.shard != "1/1" || a.jobs != 0 || a.skip_existing || a.max_mean >= 0.0 || !a.maskle.empty() ||
-      a.method != "maskle")
+  if (a.shard != "1/1" || a.jobs != 0 || a.skip_existing || !a.maskle.empty() || a.method != "maskle")
     throw Error(ExitCode::usage, "", "--merge-summaries",
-                "only takes --summary (the shards' --shard, -j, --skip-existing, --max-mean, --maskle and --method "
-                "are recorded in their summaries)");
+                "only takes --summary and --max-mean (the shards' --shard, -j, --skip-existing, --maskle and "
+                "--method are recorded in their summaries)");
   std::vector<BatchSummary> parts;
   for (const std::string& f : a.merge) {
     if (same_file(f, a.summary))
       throw Error(ExitCode::usage, a.summary, "--summary", "the merged summary would overwrite an input");
     parts.push_back(parse_summary(read_file(f), f));
   }
-  return finish(merge_summaries(parts, a.merge), a.summary);
+  BatchSummary merged = merge_summaries(parts, a.merge);
+  if (a.max_mean >= 0.0) apply_gate(merged, a.max_mean);  // else the shards' own gate, if any
+  return finish(merged, a.summary);
 }
 
 int run_batch_command(const BatchArgs& a) {
@@ -194,7 +195,8 @@ Command add_batch(CLI::App& root) {
   c->add_option("--shard", args->shard,
                 "Run only slice i of N (default " + args->shard + "): entries with index % N == i - 1")
       ->group("Farm");
-  c->add_option("--merge-summaries", args->merge, "Merge shard summaries into --summary instead of running")
+  c->add_option("--merge-summaries", args->merge,
+                "Merge shard summaries into --summary instead of running (--max-mean judges them by another gate)")
       ->expected(1, -1)
       ->group("Farm");
   return {c, [args]() { return run_batch_command(*args); }};

@@ -125,6 +125,12 @@ for (const n of ['neutral', 'caricature'])
   assert(by(n).gate_exceeded && by(n).reason.includes('exceeds --max-mean'), n + ': ' + by(n).reason);
 assert(!by('copy').gate_exceeded, 'copy has no gold');"
 run 0 "--max-mean 50: under the gate, exit 0" -- "$bin" batch "$tmp/j1/good.json" --skip-existing --max-mean 50
+run 5 "--merge-summaries keeps the shards' gate: exit 5" -- "$bin" batch --merge-summaries "$tmp/j1/gate.json" --summary "$tmp/j1/gate_merged.json"
+run 0 "--merge-summaries --max-mean 50: judged by the merge's gate, exit 0" -- "$bin" batch --merge-summaries "$tmp/j1/gate.json" --max-mean 50 --summary "$tmp/j1/regated.json"
+check "--merge-summaries --max-mean: the new gate in the summary, the old one's words gone" "$tmp/j1/regated.json" "
+assert(s.max_mean === 50 && s.exit_code === 0 && s.totals.gate_exceeded === 0, JSON.stringify(s.totals));
+assert(s.characters.every((c) => !c.gate_exceeded && !c.reason.includes('max-mean')), 'reasons');
+assert(by('neutral').reason === 'output newer than its inputs', by('neutral').reason);"
 run 6 "a failure outranks the gate: exit 6" -- "$bin" batch "$tmp/j1/manifest.json" --skip-existing --max-mean 0.01
 
 # --- --skip-existing: only what changed runs again; skipped outputs are untouched
@@ -171,6 +177,61 @@ assert(by('copy').status === 'failed' && by('copy').reason === 'not run: the bat
 [ ! -e "$tmp/int/out/copy.gltf" ] && ! ls -a "$tmp/int/out" | grep -q '\.tmp-' && cmp -s "$tmp/int/out/caricature.glb" "$tmp/j1/out/caricature.glb" &&
   pass "SIGINT: no half files, the finished output complete" || fail "SIGINT: outputs: $(ls -a "$tmp/int/out")"
 
+# --- SIGKILL mid-way (a lost node, the OOM killer, scancel's last word): the finished outputs are
+# complete, the one in flight is absent, no summary is half-written; --skip-existing does the rest.
+# A killed write can leave only a hidden `.NAME.tmp-XXXXXX` beside its output, which later runs
+# ignore: one is planted to check that.
+manifest "$tmp/kill"
+"$bin" batch "$tmp/kill/manifest.json" --shard 1/1 -j 1 --summary "$tmp/kill/summary.json" >/dev/null 2>"$tmp/kill/err" &
+pid=$!
+for _ in $(seq 1200); do [ -e "$tmp/kill/out/neutral.glb" ] && break; sleep 0.05; done  # caricature starts
+kill -KILL "$pid"
+wait "$pid" 2>/dev/null
+left=$(ls -A "$tmp/kill/out" | tr '\n' ' ')
+[ ! -e "$tmp/kill/out/caricature.glb" ] && [ ! -e "$tmp/kill/out/copy.gltf" ] && [ ! -e "$tmp/kill/out/copy.bin" ] &&
+  [ ! -e "$tmp/kill/summary.json" ] && pass "SIGKILL: no output of an unfinished character, no summary: $left" ||
+  fail "SIGKILL: unfinished outputs or a summary exist: $left $(ls "$tmp/kill")"
+bad=""
+for f in $(ls -A "$tmp/kill/out"); do
+  [ "$f" = neutral.glb ] || [[ "$f" == .*.tmp-* ]] || bad="$bad $f"
+done
+[ -z "$bad" ] && cmp -s "$tmp/kill/out/neutral.glb" "$tmp/j1/out/neutral.glb" &&
+  pass "SIGKILL: the finished output is complete (the -j1 bytes), anything else is a hidden temporary" ||
+  fail "SIGKILL: outputs:$bad"
+if [ -d "$here/node_modules/gltf-validator" ]; then
+  validate "$tmp/kill/out/neutral.glb" >"$tmp/val" 2>&1 && pass "SIGKILL: the finished output validates" ||
+    fail "SIGKILL: validator: $(cat "$tmp/val")"
+fi
+cp -p "$tmp/kill/out/neutral.glb" "$tmp/kill/neutral_before.glb"
+tmps=$(ls -A "$tmp/kill/out" | grep -c '\.tmp-')
+head -c 1000 "$tmp/j1/out/caricature.glb" >"$tmp/kill/out/.caricature.glb.tmp-Xk1LLd"  # as a killed write leaves it
+run 6 "SIGKILL, then --skip-existing: exits 6 (broken still fails)" -- "$bin" batch "$tmp/kill/manifest.json" --skip-existing --shard 1/1 -j 2 --summary "$tmp/kill/summary.json"
+check "SIGKILL, then --skip-existing: the finished one skipped, the rest run" "$tmp/kill/summary.json" "
+assert(by('neutral').status === 'skipped', 'neutral: ' + by('neutral').status);
+assert(by('caricature').status === 'ok' && by('copy').status === 'ok', 'caricature ' + by('caricature').status + ', copy ' + by('copy').status);"
+same_outputs "SIGKILL, then --skip-existing: the set is complete and equal to a clean run" "$tmp/j1" "$tmp/kill"
+cmp -s "$tmp/kill/out/neutral.glb" "$tmp/kill/neutral_before.glb" && [ ! "$tmp/kill/out/neutral.glb" -nt "$tmp/kill/neutral_before.glb" ] &&
+  pass "SIGKILL, then --skip-existing: the finished output untouched" || fail "SIGKILL: neutral.glb rewritten"
+[ -e "$tmp/kill/out/.caricature.glb.tmp-Xk1LLd" ] && [ "$(ls -A "$tmp/kill/out" | grep -c '\.tmp-')" = $((tmps + 1)) ] &&
+  pass "SIGKILL, then --skip-existing: a stale temporary is ignored (left as it was), no new ones" ||
+  fail "SIGKILL: temporaries: $(ls -A "$tmp/kill/out")"
+
+# --- the manifest's folder: relative paths are relative to it, whatever the working directory; a
+# CSV without a name column names each character after its output's file stem
+mkdir -p "$tmp/rel/chars/faces" "$tmp/rel/chars/gold" "$tmp/rel/elsewhere"
+cp "$ex/mh_neutral/face.glb" "$tmp/rel/chars/faces/neutral.glb"
+cp "$ex/mh_neutral/markers.json" "$tmp/rel/chars/faces/neutral.markers.json"
+cp "$ex/mh_neutral/gold.glb" "$ex/mh_neutral/gold_weights.f32" "$tmp/rel/chars/gold/"
+printf 'face,markers,output,gold\nfaces/neutral.glb,faces/neutral.markers.json,out/neutral_rigged.glb,gold/gold.glb\n' >"$tmp/rel/chars/manifest.csv"
+run 0 "relative paths, run from another folder: exit 0" -- bash -c "cd '$tmp/rel/elsewhere' && exec '$bin' batch ../chars/manifest.csv --summary s.json"
+check "relative paths: resolved against the manifest's folder; the name is the output's stem" "$tmp/rel/elsewhere/s.json" "
+const c = s.characters[0];
+assert(c.name === 'neutral_rigged', 'name ' + c.name);
+assert(c.face === '../chars/faces/neutral.glb' && c.gold === '../chars/gold/gold.glb', c.face + ' ' + c.gold);
+assert(c.status === 'ok' && c.score && c.score.scored_vertices > 0, c.status + ' ' + c.reason);"
+cmp -s "$tmp/rel/chars/out/neutral_rigged.glb" "$tmp/j1/out/neutral.glb" && [ ! -e "$tmp/rel/elsewhere/out" ] &&
+  pass "relative paths: the output in the manifest's folder, the same bytes" || fail "relative paths: $(ls -R "$tmp/rel")"
+
 # --- usage and manifest errors: documented codes, one line naming the file and the field
 one_line() { [ "$(grep -c . "$tmp/err")" = 1 ] && grep -q -- "$2" "$tmp/err" && pass "$1: one line with '$2'" || fail "$1: $(cat "$tmp/err")"; }
 run 1 "usage: --shard 3/2" -- "$bin" batch "$tmp/j1/manifest.json" --shard 3/2
@@ -189,6 +250,9 @@ one_line "a manifest entry without output" "characters\[0\].output"
 printf 'name,face,markers,output\na,f.glb,m.json,o.glb\nb,f.glb,m.json,o.glb\n' >"$tmp/dup.csv"
 run 2 "a CSV manifest with a duplicate output" -- "$bin" batch "$tmp/dup.csv"
 one_line "a CSV manifest with a duplicate output" "line 3: output"
+printf 'face,output\nfaces/neutral.glb,a/x.glb\nfaces/neutral.glb,b/x.gltf\n' >"$tmp/rel/chars/dup.csv"
+run 2 "a CSV without names whose outputs share a stem" -- "$bin" batch "$tmp/rel/chars/dup.csv"
+one_line "a CSV without names whose outputs share a stem" "line 3: name"
 run 4 "an unwritable summary" -- "$bin" batch "$tmp/j1/good.json" --skip-existing --summary "$tmp/no/such/dir/s.json"
 
 echo "batch e2e: $fails failure(s)"
