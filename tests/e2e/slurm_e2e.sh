@@ -159,7 +159,8 @@ pass "slurmd: node $node idle with $cores CPUs ($(( SECONDS - t_start )) s)"
 
 # ---- helpers -------------------------------------------------------------------------------------
 
-export MASKLE=$bin
+MASKLE=$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")  # the jobs start in other folders
+export MASKLE
 array_script=$root/docs/slurm/maskle-array.sbatch
 merge_script=$root/docs/slurm/maskle-merge.sbatch
 
@@ -190,7 +191,17 @@ shard_states() {
     $1 == "ArrayTaskId" { t = $2 } $1 == "JobState" { st = $2 }
     $1 == "ExitCode" { printf "  shard %s: %s, exit %s\n", t, st, $2 }' | sort -n -k2
 }
-print_logs() { for f in "$1"/logs/*.log; do echo "---- $f"; tail -n 30 "$f"; done; }
+logs_shown=" "
+print_logs() {  # print_logs DIR: the job logs of DIR, once
+  local f
+  for f in "$1"/logs/*.log; do
+    [ -e "$f" ] || continue
+    case "$logs_shown" in *" $f "*) continue ;; esac
+    logs_shown="$logs_shown$f "
+    echo "---- $f"
+    tail -n 30 "$f"
+  done
+}
 # check NAME FILE 'js using s (the parsed JSON)': a JavaScript assertion over a JSON file.
 check() {
   local name=$1 file=$2 body=$3
@@ -199,9 +210,10 @@ const fs = require('fs');
 const s = JSON.parse(fs.readFileSync(process.argv[1], 'utf8'));
 const assert = (c, m) => { if (!c) throw new Error(m); };
 const by = (n) => s.characters.find((c) => c.name === n);
-$body" "$file" >"$tmp/js" 2>&1; then pass "$name"; else fail "$name: $(grep -m1 -i error "$tmp/js" || head -3 "$tmp/js")"; fi
+$body" "$file" >"$tmp/js" 2>&1; then pass "$name"; else fail "$name: $(grep -m1 '^[A-Za-z]*Error' "$tmp/js" || head -3 "$tmp/js")"; fi
 }
 counts() {
+  [ -f "$1" ] || { echo "  ${1#$tmp/}: absent"; return; }
   node -e "const s = JSON.parse(require('fs').readFileSync(process.argv[1], 'utf8'));
 console.log('  ' + process.argv[1].replace(/.*\/(farm[^/]*\/)/, '\$1') + ': ' + JSON.stringify(s.totals) + ', exit_code ' + s.exit_code);" "$1"
 }
@@ -280,24 +292,23 @@ for (const n of '$good'.split(' '))
   assert(by(n) && by(n).status === 'ok' && by(n).score && by(n).vertices > 0, n + ': ' + JSON.stringify(by(n)));
 const b = by('broken');
 assert(b.status === 'failed' && b.exit_code === 2, 'broken: ' + JSON.stringify(b));
-assert(b.reason.includes('$farm/missing/face.glb') && b.reason.includes('cannot open'), 'reason: ' + b.reason);
+assert(b.face === 'missing/face.glb' && b.reason === 'missing/face.glb: cannot open: No such file or directory', 'reason: ' + b.reason);
 assert(s.totals.ok === $n_good && s.totals.failed === 1, JSON.stringify(s.totals));"
 
-# The same manifest run on this machine.
+# The same manifest run on this machine, from its folder as the jobs were.
 local_=$tmp/local
 manifest "$local_" broken
-"$bin" batch "$local_/manifest.csv" -j 2 -q --max-mean "$gate" --summary "$local_/summary.json" >"$tmp/out" 2>"$tmp/err"
+(cd "$local_" && exec "$MASKLE" batch manifest.csv -j 2 -q --max-mean "$gate" --summary summary.json) >"$tmp/out" 2>"$tmp/err"
 local_rc=$?
 [ "$local_rc:0" = "$merge_exit" ] && pass "A: the merge job's exit is the local batch's ($local_rc)" ||
   fail "A: local batch exit $local_rc, merge job $merge_exit: $(cat "$tmp/err")"
 same_outputs "A: the array's outputs are byte-identical to a local maskle batch -j 2" "$farm" "$local_"
-check "A: the merged summary equals the local one (but times, jobs, shard and folders)" "$farm/summaries/summary.json" "
-const strip = (x, dir) => JSON.stringify(x.characters.map((c) => ({...c, face: c.face.replace(dir, ''),
-  output: c.output.replace(dir, ''), reason: c.reason.replace(dir, ''), total_seconds: 0,
+check "A: the merged summary equals the local one (but times, jobs and shard)" "$farm/summaries/summary.json" "
+const strip = (x) => JSON.stringify(x.characters.map((c) => ({...c, total_seconds: 0,
   stages: c.stages.map((st) => st.name)})));
 const l = JSON.parse(fs.readFileSync('$local_/summary.json', 'utf8'));
-assert(strip(s, '$farm') === strip(l, '$local_'), 'summaries differ');
-assert(s.exit_code === l.exit_code, 'exit codes differ');"
+assert(strip(s) === strip(l), 'summaries differ');
+assert(s.exit_code === l.exit_code && JSON.stringify(s.totals) === JSON.stringify(l.totals), 'exit codes or totals differ');"
 if [ -d "$here/node_modules/gltf-validator" ]; then
   files=""
   for f in $outputs; do [ "${f%.bin}" = "$f" ] && files="$files $farm/out/$f"; done
@@ -313,25 +324,31 @@ t_b=$SECONDS
 array_b=$(submit "$farm2" "%x-%A_%a.log" --array=1-2 --cpus-per-task=1 "$array_script" manifest.csv summaries)
 jobs_submitted+=("$array_b")
 echo "slurm e2e: B: array job $array_b (2 shards); scancel ${array_b}_1 once out/neutral.glb exists"
-for _ in $(seq 1200); do [ -e "$farm2/out/neutral.glb" ] && break; sleep 0.1; done
+for _ in $(seq 1200); do
+  [ -e "$farm2/out/neutral.glb" ] && break
+  [ -z "$(squeue -h -j "${array_b}_1" 2>/dev/null)" ] && break  # shard 1 ended without it
+  sleep 0.1
+done
 scancel "${array_b}_1"
+[ -e "$farm2/out/neutral.glb" ] && pass "B: shard 1 wrote its first output, then was cancelled" ||
+  { fail "B: shard 1 wrote no first output to cancel after"; print_logs "$farm2"; }
 wait_jobs "$array_b" || { print_logs "$farm2"; exit 1; }
 shard_states "$array_b"
 state=$(job_field "${array_b}_1" JobState)
 [ "$state" = CANCELLED ] && pass "B: shard 1 cancelled" || fail "B: shard 1 is $state"
 bad=""
-for f in $(ls -A "$farm2/out"); do
+for f in $(ls -A "$farm2/out" 2>/dev/null); do
   case " $outputs " in
     *" $f "*) cmp -s "$farm2/out/$f" "$local_/out/$f" || bad="$bad $f" ;;
     *) [[ "$f" == .*.tmp-* ]] || bad="$bad $f(unknown)" ;;
   esac
 done
-[ -z "$bad" ] && pass "B: after scancel every output present is complete (identical to the local run): $(ls -A "$farm2/out" | tr '\n' ' ')" ||
+[ -z "$bad" ] && pass "B: after scancel every output present is complete (identical to the local run): $(ls -A "$farm2/out" 2>/dev/null | tr '\n' ' ')" ||
   fail "B: after scancel:$bad"
-tmps=$(ls -A "$farm2/out" | grep -c '\.tmp-')
+tmps=$(ls -A "$farm2/out" 2>/dev/null | grep -c '\.tmp-')
 echo "  temporary files left by the cancelled shard: $tmps"
 # Shard 1 of 2 has entries 0, 2, 4, ...: with three or more, one is not started when the first ends.
-done_before=$(ls "$farm2/out" | wc -l)
+done_before=$(ls "$farm2/out" 2>/dev/null | wc -l)
 if [ "$n_good" -ge 5 ]; then
   [ "$done_before" -lt "$(echo $outputs | wc -w)" ] && pass "B: the cancelled shard left work undone ($done_before of $(echo $outputs | wc -w) files)" ||
     fail "B: scancel came too late: every output is there"
@@ -344,7 +361,7 @@ for (const c of s.characters)
 else
   echo "  the cancelled shard wrote no summary (killed before it could)"
 fi
-cp -p "$farm2/out/neutral.glb" "$tmp/neutral_before.glb"
+cp -p "$farm2/out/neutral.glb" "$tmp/neutral_before.glb" 2>/dev/null
 
 # Resubmit index 1 of 2, then merge under two gates.
 array_r=$(submit "$farm2" "%x-%A_%a.log" --array=1 --cpus-per-task=1 "$array_script" manifest.csv summaries 2)
@@ -360,7 +377,7 @@ echo "  merge --max-mean $gate: $(job_field "$merge_0" JobState), exit $(job_fie
 counts "$farm2/summaries/summary.json"
 [ "$(job_field "${array_r}_1" ExitCode)" = "0:0" ] && pass "B: the resubmitted shard exits 0" || fail "B: resubmitted shard: $(job_field "${array_r}_1" ExitCode)"
 same_outputs "B: after the resubmission every output is there, byte-identical to the local run" "$farm2" "$local_"
-ls -A "$farm2/out" | grep -q '\.tmp-' && fail "B: temporary files left: $(ls -A "$farm2/out")" || pass "B: no temporary files left"
+ls -A "$farm2/out" 2>/dev/null | grep -q '\.tmp-' && fail "B: temporary files left: $(ls -A "$farm2/out")" || pass "B: no temporary files left"
 cmp -s "$farm2/out/neutral.glb" "$tmp/neutral_before.glb" && [ ! "$farm2/out/neutral.glb" -nt "$tmp/neutral_before.glb" ] &&
   [ ! "$farm2/out/neutral.glb" -ot "$tmp/neutral_before.glb" ] && pass "B: the finished output was not rewritten" ||
   fail "B: neutral.glb was rewritten"
