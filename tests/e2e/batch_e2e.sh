@@ -223,7 +223,8 @@ cp "$ex/mh_neutral/face.glb" "$tmp/rel/chars/faces/neutral.glb"
 cp "$ex/mh_neutral/markers.json" "$tmp/rel/chars/faces/neutral.markers.json"
 cp "$ex/mh_neutral/gold.glb" "$ex/mh_neutral/gold_weights.f32" "$tmp/rel/chars/gold/"
 printf 'face,markers,output,gold\nfaces/neutral.glb,faces/neutral.markers.json,out/neutral_rigged.glb,gold/gold.glb\n' >"$tmp/rel/chars/manifest.csv"
-run 0 "relative paths, run from another folder: exit 0" -- bash -c "cd '$tmp/rel/elsewhere' && exec '$bin' batch ../chars/manifest.csv --summary s.json"
+abs_bin=$(cd "$(dirname "$bin")" && pwd)/$(basename "$bin")
+run 0 "relative paths, run from another folder: exit 0" -- bash -c "cd '$tmp/rel/elsewhere' && exec '$abs_bin' batch ../chars/manifest.csv --summary s.json"
 check "relative paths: resolved against the manifest's folder; the name is the output's stem" "$tmp/rel/elsewhere/s.json" "
 const c = s.characters[0];
 assert(c.name === 'neutral_rigged', 'name ' + c.name);
