@@ -31,9 +31,10 @@ struct Manifest {
 // fields, duplicate names or outputs, an output that is another entry's input. `base_dir` is prepended to relative
 // paths ("" keeps them).
 Manifest parse_manifest_json(const std::string& text, const std::string& file, const std::string& base_dir);
-// CSV: a header row naming the columns (face, output required; name, markers, maskle, gold
-// optional, a name left out the output's file stem; any order), one row per character, empty cells for absent optional
-// values, RFC 4180 double quotes. Errors name "line N" and the column, e.g. Error(input, file, "line 4: face").
+// CSV: a header row naming the columns (face, output required; name, markers, maskle, gold optional,
+// a name left out being the output's file stem; any order), one row per character, empty cells for
+// absent optional values, RFC 4180 double quotes. Errors name "line N" and the column, e.g.
+// Error(input, file, "line 4: face").
 Manifest parse_manifest_csv(const std::string& text, const std::string& file, const std::string& base_dir);
 // Reads `path` (CSV when it ends in .csv, JSON otherwise), relative paths against its directory.
 Manifest load_manifest(const std::string& path);
