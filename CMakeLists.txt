@@ -62,6 +62,7 @@ add_library(maskle_core STATIC
   src/skin_weights.cpp
   src/fit.cpp
   src/find_markers.cpp
+  src/poses.cpp
   src/compare.cpp
   src/bake.cpp
 )

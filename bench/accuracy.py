@@ -12,8 +12,9 @@ example (examples/*/ with face.glb, markers.json, gold.glb) it runs `maskle fit`
 
 scores every output with `maskle compare --gold CASE/gold.glb --result OUT --json` and prints a
 Markdown table like the paper's Table 1, the MakeHuman average row (cases named mh_*; the
-examples are copies of public cases and are listed but not averaged), the Bento line and the
-targets (PASS/MISS).
+examples are copies of public cases and are listed but not averaged), the Bento line, a second
+table with both metrics per method (weight error %, deformation error mean mm / p95 mm / mean %
+over the four standard poses) with the MakeHuman mean and worst rows, and the targets (PASS/MISS).
 
 --check-scorer also scores every (a) output with the reference scorer
 (<cases>/../score.py CASE OUT --json, needs numpy) and reports the largest |difference| of the
@@ -343,6 +344,42 @@ def main():
                  fmt(r["envelope_mean"], "%.2f %%"), fmt(r["ratio"], "%.1fx")))
     if not bento:
         print("Bento: no bento* case")
+
+    # ---- both metrics: weight error and deformation error per method ----
+    def deform(name, v, field):
+        if (name, v) in skipped:
+            return None
+        d = get(name, v, "deformation")
+        return None if d is None else d.get(field)
+
+    methods = [("maskle", "default")] + ([] if args.only_default else [("paper", "paper"), ("envelope", "envelope")])
+    print()
+    print("Weight error (facial mean %%) and deformation error (the four standard poses, mm and %% of the "
+          "face size; docs/algorithms/compare.md) per method:")
+    print()
+    head2 = ["case"]
+    for _, label in methods:
+        head2 += ["%s weight %%" % label, "%s mean mm" % label, "%s p95 mm" % label, "%s mean %%" % label]
+    print("| " + " | ".join(head2) + " |")
+    print("|" + "|".join("---" for _ in head2) + "|")
+    for r in rows:
+        name = r["case"]
+        r["deformation"] = {v: {"mean_mm": deform(name, v, "mean_mm"), "p95_mm": deform(name, v, "p95_mm"),
+                                "mean_pct": deform(name, v, "mean_pct")} for v, _ in methods}
+        cells = [name]
+        for v, _ in methods:
+            d = r["deformation"][v]
+            cells += [fmt(cell_mean(name, v)), fmt(d["mean_mm"], "%.3f"), fmt(d["p95_mm"], "%.3f"),
+                      fmt(d["mean_pct"], "%.3f")]
+        print("| " + " | ".join(cells) + " |")
+    for label, agg in (("mean", mean), ("worst", lambda xs: max((x for x in xs if x is not None), default=None))):
+        cells = ["**%s, %d mh_* cases**" % (label, len(mh))]
+        for v, _ in methods:
+            cells += [fmt(agg(cell_mean(r["case"], v) for r in mh)),
+                      fmt(agg(r["deformation"][v]["mean_mm"] for r in mh), "%.3f"),
+                      fmt(agg(r["deformation"][v]["p95_mm"] for r in mh), "%.3f"),
+                      fmt(agg(r["deformation"][v]["mean_pct"] for r in mh), "%.3f")]
+        print("| " + " | ".join(cells) + " |")
 
     # ---- targets ----
     # ratio: mean envelope / mean maskle over the public cases where both exist (mh and bento)

@@ -320,6 +320,7 @@ BatchSummary sample_summary() {
   s.method = "paper";
   s.jobs = 3;
   s.max_mean = 2.5;
+  s.max_mm = 0.75;
   s.wall_seconds = 12.25;
   BatchItem a = item(1, "alice", BatchStatus::ok);
   a.vertices = 4491;
@@ -327,7 +328,7 @@ BatchSummary sample_summary() {
   a.total_seconds = 1.6875;
   a.entry.gold = "g/alice.glb";
   a.has_score = true;
-  a.score = {3.125, 0.5, 0.75, 0.96875, 1666};
+  a.score = {3.125, 0.5, 0.75, 0.96875, 1666, {0.875, 2.25, 4.5, 0.375, 1.0, 2.0}};
   a.gate_exceeded = true;
   a.reason = "facial mean 3.12% exceeds --max-mean 2.50%";
   a.warnings = {"shrink: stopped at the iteration bound", "second \"quoted\" warning"};
@@ -352,6 +353,7 @@ TEST(BatchSummaryJson, RoundTripsEveryField) {
   EXPECT_EQ(r.method, s.method) << "method survives the round trip";
   EXPECT_EQ(r.jobs, s.jobs) << "jobs survives the round trip";
   EXPECT_DOUBLE_EQ(r.max_mean, s.max_mean) << "max_mean survives the round trip";
+  EXPECT_DOUBLE_EQ(r.max_mm, s.max_mm) << "max_mm survives the round trip";
   EXPECT_DOUBLE_EQ(r.wall_seconds, s.wall_seconds) << "wall_seconds survives the round trip";
   ASSERT_EQ(r.items.size(), s.items.size()) << "every item survives the round trip";
   for (size_t k = 0; k < s.items.size(); ++k) {
@@ -375,6 +377,12 @@ TEST(BatchSummaryJson, RoundTripsEveryField) {
     EXPECT_DOUBLE_EQ(y.score.max_abs_diff, x.score.max_abs_diff) << k;
     EXPECT_DOUBLE_EQ(y.score.dominant_agreement, x.score.dominant_agreement) << k;
     EXPECT_EQ(y.score.scored_vertices, x.score.scored_vertices) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.mean_mm, x.score.deformation.mean_mm) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.p95_mm, x.score.deformation.p95_mm) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.max_mm, x.score.deformation.max_mm) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.mean_pct, x.score.deformation.mean_pct) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.p95_pct, x.score.deformation.p95_pct) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.max_pct, x.score.deformation.max_pct) << k;
     EXPECT_EQ(y.gate_exceeded, x.gate_exceeded) << k;
     EXPECT_EQ(y.warnings, x.warnings) << k;
   }
@@ -382,7 +390,9 @@ TEST(BatchSummaryJson, RoundTripsEveryField) {
 
   BatchSummary nogate = s;
   nogate.max_mean = -1.0;
+  nogate.max_mm = -1.0;
   EXPECT_LT(parse_summary(summary_to_json(nogate), "s.json").max_mean, 0.0) << "no gate survives the round trip";
+  EXPECT_LT(parse_summary(summary_to_json(nogate), "s.json").max_mm, 0.0) << "no mm gate survives the round trip";
 }
 
 TEST(BatchSummaryJson, CarriesTotalsAndTheExitCode) {
@@ -395,6 +405,8 @@ TEST(BatchSummaryJson, CarriesTotalsAndTheExitCode) {
   EXPECT_EQ(doc["exit_code"], int(ExitCode::batch)) << "the summary carries the batch exit code";
   EXPECT_EQ(doc["characters"][0]["status"], "ok") << "a character's status as text";
   EXPECT_EQ(doc["characters"][0]["score"]["case_mean"], 3.125) << "a scored character's facial mean";
+  EXPECT_EQ(doc["characters"][0]["score"]["deformation"]["mean_mm"], 0.875) << "a scored character's deformation";
+  EXPECT_EQ(doc["max_mm"], 0.75) << "the summary carries the --max-mm gate";
   EXPECT_TRUE(doc["characters"][1]["score"].is_null()) << "unscored";
   EXPECT_TRUE(doc["characters"][1]["gold"].is_null()) << "no gold";
   EXPECT_EQ(doc["characters"][2]["status"], "skipped") << "a skipped character's status as text";
@@ -507,6 +519,13 @@ TEST(BatchMerge, RejectsDuplicatesAndOtherManifests) {
             }).field(),
             "max_mean")
       << "another --max-mean is rejected";
+  BatchSummary mm_gated = s2;
+  mm_gated.max_mm = 1.0;
+  EXPECT_EQ(error_of([&] {
+              merge_summaries({s1, mm_gated}, {"a.json", "b.json"});
+            }).field(),
+            "max_mm")
+      << "another --max-mm is rejected";
   BatchSummary paper = s2;
   paper.method = "paper";
   EXPECT_EQ(error_of([&] {

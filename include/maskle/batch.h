@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "maskle/compare.h"
 #include "maskle/fit.h"
 
 namespace maskle {
@@ -60,6 +61,7 @@ struct BatchScore {
   double max_abs_diff = 0.0;        // worst vertex's largest facial difference (0..1)
   double dominant_agreement = 0.0;  // 0..1
   unsigned scored_vertices = 0;
+  Deformation deformation;  // compare's deformation error over the four standard poses
 };
 
 struct BatchItem {
@@ -75,7 +77,7 @@ struct BatchItem {
   double total_seconds = 0.0;
   bool has_score = false;
   BatchScore score;
-  bool gate_exceeded = false;  // score.case_mean > max_mean
+  bool gate_exceeded = false;  // score.case_mean > max_mean or score.deformation.mean_mm > max_mm
   std::vector<std::string> warnings;
 };
 
@@ -86,6 +88,7 @@ struct BatchSummary {
   std::string method = "maskle";
   int jobs = 1;
   double max_mean = -1.0;        // < 0: no gate
+  double max_mm = -1.0;          // < 0: no deformation gate
   double wall_seconds = 0.0;     // merged: the longest shard
   std::vector<BatchItem> items;  // ascending manifest index
   std::vector<size_t> missing;   // merged: manifest indices no shard reported
@@ -100,6 +103,7 @@ struct BatchOptions {
   Shard shard;
   bool skip_existing = false;
   double max_mean = -1.0;  // < 0: no gate
+  double max_mm = -1.0;    // < 0: no gate on the deformation mean (mm)
   Method method = Method::maskle;
   std::string method_name = "maskle";
   // Maskle for entries without one; called at most once, only when some entry needs it (may throw).

@@ -17,6 +17,7 @@
 #include "maskle/fit.h"
 #include "maskle/gltf_io.h"
 #include "maskle/maskle_asset.h"
+#include "maskle/poses.h"
 
 namespace maskle {
 
@@ -36,28 +37,18 @@ enum class Colormap { viridis, magma };
 glm::u8vec3 colormap(float t, Colormap map);
 
 enum class PreviewView { front, three_quarter };  // three-quarter: turned 35 degrees toward the character's left
-enum class Expression { rest, jaw_open, lip_corners_up, brows_raised, lips_apart };
-const char* expression_label(Expression e);  // "jaw open", ...
 
-// What the camera frames and how the face is oriented. The box is the bounding box of the vertices
-// whose facial weight (the seven bones' sum) exceeds 0.25 (0.01 when fewer than 10 do; the whole
-// mesh when none), grown by 15% of its extent on each side. The axes come from the
-// facial joints (left: mouth_corner_R -> mouth_corner_L, up: lips -> brows) when present, else the
-// area-weighted mean normal of the framed vertices is forward and world +Y is up. Orthonormal,
-// left = up x forward.
-struct PreviewFrame {
-  glm::vec3 min{0.0f}, max{0.0f};
-  glm::vec3 left{1, 0, 0}, up{0, 1, 0}, forward{0, 0, 1};
-  float scene_diagonal = 1.0f;  // the whole mesh's diagonal: rays start outside it
-  float size() const;           // the box's largest extent: the unit the poses scale with
-};
+// What the camera frames and how the face is oriented: the frame of the standard poses
+// (poses.h pose_frame); the rays start outside scene_diagonal.
+using PreviewFrame = PoseFrame;
 PreviewFrame preview_frame(const SkinnedMesh& skin);
 
-// Vertex positions after moving the bones: each facial joint gets a rigid motion about its rest
-// position (jaw: 14 degrees about `left`, opening, and the lower lip follows the jaw when it is not
-// already its descendant, as a jaw-open control drives both in a flat rig; lip corners: up and out by 0.05 and 0.015 of
-// frame.size(); brows: up by 0.05; lips apart: upper_lip up 0.025, lower_lip down 0.035), composed
-// down the joint hierarchy, then linear blend skinning with the stored weights (rows renormalised).
+// Vertex positions after moving the bones: each facial joint the expression names gets its world
+// motion of poses.h expression_motions (jaw open: the jaw and the lower lip 14 degrees about `left`
+// through the jaw joint; lip corners: up and out by 0.05 and 0.015 of frame.size(); brows: up by
+// 0.05; lips apart: upper_lip up 0.025, lower_lip down 0.035), every other joint moves with its
+// parent (a tongue under the jaw opens with it), then linear blend skinning with the stored weights
+// (rows renormalised, poses.h skin_positions).
 // The rest pose is the bind pose (maskle writes translation-only joints). Joints are found by name;
 // missing ones do nothing. `amount` scales every angle and offset. Returns #V world positions.
 std::vector<glm::vec3> posed_positions(const SkinnedMesh& skin, const PreviewFrame& frame, Expression e,

@@ -60,7 +60,7 @@ std::string bin_beside(const std::string& output) {
 }
 
 // Scores the written output against the gold rig like `maskle compare`; sets the gate.
-void score(BatchItem& item, double max_mean) {
+void score(BatchItem& item, double max_mean, double max_mm) {
   auto t = std::chrono::steady_clock::now();
   SkinnedMesh gold = load_skinned(item.entry.gold);
   // Like `maskle compare`: the untruncated gold weights beside the gold rig, when present.
@@ -76,16 +76,22 @@ void score(BatchItem& item, double max_mean) {
   }
   item.has_score = true;
   if (item.vertices == 0) item.vertices = r.vertices;
-  item.score = {r.mean_percent, r.rest_percent, r.max_abs, r.dominant_agreement, r.scored};
+  item.score = {r.mean_percent, r.rest_percent, r.max_abs, r.dominant_agreement, r.scored, r.deformation};
   if (max_mean >= 0.0 && r.mean_percent > max_mean) {
     item.gate_exceeded = true;
     char buf[128];
     std::snprintf(buf, sizeof buf, "facial mean %.2f%% exceeds --max-mean %.2f%%", r.mean_percent, max_mean);
     item.reason = item.reason.empty() ? std::string(buf) : item.reason + "; " + buf;
   }
+  if (max_mm >= 0.0 && r.deformation.mean_mm > max_mm) {
+    item.gate_exceeded = true;
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "deformation mean %.3f mm exceeds --max-mm %.3f mm", r.deformation.mean_mm, max_mm);
+    item.reason = item.reason.empty() ? std::string(buf) : item.reason + "; " + buf;
+  }
 }
 
-void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_options, double max_mean) {
+void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_options, double max_mean, double max_mm) {
   auto t0 = std::chrono::steady_clock::now();
   const BatchEntry& e = item.entry;
   try {
@@ -121,7 +127,7 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
       item.stages.emplace_back("write", seconds_since(tw));
       item.status = BatchStatus::ok;
     }
-    if (!e.gold.empty()) score(item, max_mean);
+    if (!e.gold.empty()) score(item, max_mean, max_mm);
   } catch (const Error& err) {
     fail(item, int(err.code()), err.message());
   } catch (const std::bad_alloc&) {
@@ -162,6 +168,7 @@ BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options) {
   summary.method = options.method_name;
   summary.jobs = jobs;
   summary.max_mean = options.max_mean;
+  summary.max_mm = options.max_mm;
 
   // The items of this shard, their Maskle and the skip decision, in manifest order.
   std::string default_path, default_error;
@@ -238,11 +245,11 @@ BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options) {
       } else if (options.cancel && options.cancel->load()) {
         fail(item, int(ExitCode::batch), "not run: the batch was interrupted");
       } else if (item.status == BatchStatus::skipped) {
-        run_one(item, nullptr, fit_options, options.max_mean);  // scores the existing output
+        run_one(item, nullptr, fit_options, options.max_mean, options.max_mm);  // scores the existing output
       } else {
         const CachedMaskle& cached = maskles.at(item.entry.maskle);
         if (cached.maskle)
-          run_one(item, cached.maskle.get(), fit_options, options.max_mean);
+          run_one(item, cached.maskle.get(), fit_options, options.max_mean, options.max_mm);
         else
           fail(item, cached.code, cached.error);
       }

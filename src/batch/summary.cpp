@@ -22,7 +22,14 @@ json score_json(const BatchScore& s) {
           {"rest", s.rest},
           {"max_abs_diff", s.max_abs_diff},
           {"dominant_agreement", s.dominant_agreement},
-          {"scored_vertices", s.scored_vertices}};
+          {"scored_vertices", s.scored_vertices},
+          {"deformation",
+           {{"mean_mm", s.deformation.mean_mm},
+            {"p95_mm", s.deformation.p95_mm},
+            {"max_mm", s.deformation.max_mm},
+            {"mean_pct", s.deformation.mean_pct},
+            {"p95_pct", s.deformation.p95_pct},
+            {"max_pct", s.deformation.max_pct}}}};
 }
 
 }  // namespace
@@ -54,6 +61,7 @@ std::string summary_to_json(const BatchSummary& s) {
   doc["method"] = s.method;
   doc["jobs"] = s.jobs;
   doc["max_mean"] = s.max_mean >= 0.0 ? json(s.max_mean) : json(nullptr);
+  doc["max_mm"] = s.max_mm >= 0.0 ? json(s.max_mm) : json(nullptr);
   size_t counts[3] = {0, 0, 0}, gated = 0;
   json chars = json::array();
   for (const BatchItem& i : s.items) {
@@ -111,6 +119,8 @@ BatchSummary parse_summary(const std::string& text, const std::string& file) {
     s.jobs = get(doc, "jobs", "").get<int>();
     const json& mm = get(doc, "max_mean", "");
     s.max_mean = mm.is_null() ? -1.0 : mm.get<double>();
+    const json& mmm = get(doc, "max_mm", "");
+    s.max_mm = mmm.is_null() ? -1.0 : mmm.get<double>();
     s.wall_seconds = get(doc, "wall_seconds", "").get<double>();
     s.missing = get(doc, "missing", "").get<std::vector<size_t>>();
     const json& chars = get(doc, "characters", "");
@@ -151,9 +161,17 @@ BatchSummary parse_summary(const std::string& text, const std::string& file) {
       if (!sc.is_null()) {
         i.has_score = true;
         const std::string sp = at + "score.";
-        i.score = {get(sc, "case_mean", sp).get<double>(), get(sc, "rest", sp).get<double>(),
-                   get(sc, "max_abs_diff", sp).get<double>(), get(sc, "dominant_agreement", sp).get<double>(),
-                   get(sc, "scored_vertices", sp).get<unsigned>()};
+        i.score.case_mean = get(sc, "case_mean", sp).get<double>();
+        i.score.rest = get(sc, "rest", sp).get<double>();
+        i.score.max_abs_diff = get(sc, "max_abs_diff", sp).get<double>();
+        i.score.dominant_agreement = get(sc, "dominant_agreement", sp).get<double>();
+        i.score.scored_vertices = get(sc, "scored_vertices", sp).get<unsigned>();
+        const json& d = get(sc, "deformation", sp);
+        const std::string dp = sp + "deformation.";
+        Deformation& e = i.score.deformation;
+        e = {get(d, "mean_mm", dp).get<double>(), get(d, "p95_mm", dp).get<double>(),
+             get(d, "max_mm", dp).get<double>(),  get(d, "mean_pct", dp).get<double>(),
+             get(d, "p95_pct", dp).get<double>(), get(d, "max_pct", dp).get<double>()};
       }
       i.gate_exceeded = get(c, "gate_exceeded", at).get<bool>();
       i.warnings = get(c, "warnings", at).get<std::vector<std::string>>();
@@ -185,9 +203,13 @@ BatchSummary merge_summaries(const std::vector<BatchSummary>& summaries, const s
                         "'" + s.manifest + "' (" + std::to_string(s.manifest_entries) +
                             " entries) is not the manifest of " + name(0) + " ('" + m.manifest + "', " +
                             std::to_string(m.manifest_entries) + " entries)");
-    if (s.method != m.method || s.max_mean != m.max_mean)
-      throw input_error(file, s.method != m.method ? "method" : "max_mean",
-                        "differs from " + name(0) + ": shards of one batch run with the same --method and --max-mean");
+    if (s.method != m.method || s.max_mean != m.max_mean || s.max_mm != m.max_mm)
+      throw input_error(
+          file,
+          s.method != m.method       ? "method"
+          : s.max_mean != m.max_mean ? "max_mean"
+                                     : "max_mm",
+          "differs from " + name(0) + ": shards of one batch run with the same --method, --max-mean and --max-mm");
     for (const BatchItem& i : s.items) {
       if (i.index >= m.manifest_entries)
         throw input_error(file, "characters", "index " + std::to_string(i.index) + " is outside the manifest");

@@ -24,6 +24,7 @@ struct BatchArgs {
   std::vector<std::string> merge;
   int jobs = 0;
   double max_mean = -1.0;
+  double max_mm = -1.0;
   bool skip_existing = false;
   bool quiet = false;
 };
@@ -76,7 +77,11 @@ void print_table(const BatchSummary& s) {
                 i.total_seconds, mean, i.reason.c_str());
   }
   std::printf("%zu ok, %zu failed, %zu skipped", counts[0], counts[1], counts[2]);
-  if (gated > 0) std::printf(", %zu over --max-mean %.2f%%", gated, s.max_mean);
+  if (gated > 0) {
+    std::printf(", %zu over", gated);
+    if (s.max_mean >= 0.0) std::printf(" --max-mean %.2f%%", s.max_mean);
+    if (s.max_mm >= 0.0) std::printf("%s --max-mm %.3f mm", s.max_mean >= 0.0 ? " or" : "", s.max_mm);
+  }
   if (!s.missing.empty()) std::printf(", %zu missing from every shard", s.missing.size());
   std::printf(" (%.1f s)\n", s.wall_seconds);
 }
@@ -91,11 +96,11 @@ int run_merge(const BatchArgs& a) {
   if (!a.manifest.empty())
     throw Error(ExitCode::usage, "", "--merge-summaries", "takes summaries, not a manifest ('" + a.manifest + "')");
   if (a.summary.empty()) throw Error(ExitCode::usage, "", "--summary", "--merge-summaries needs --summary OUT.json");
-  if (a.shard != "1/1" || a.jobs != 0 || a.skip_existing || a.max_mean >= 0.0 || !a.maskle.empty() ||
+  if (a.shard != "1/1" || a.jobs != 0 || a.skip_existing || a.max_mean >= 0.0 || a.max_mm >= 0.0 || !a.maskle.empty() ||
       a.method != "maskle")
     throw Error(ExitCode::usage, "", "--merge-summaries",
-                "only takes --summary (the shards' --shard, -j, --skip-existing, --max-mean, --maskle and --method "
-                "are recorded in their summaries)");
+                "only takes --summary (the shards' --shard, -j, --skip-existing, --max-mean, --max-mm, --maskle and "
+                "--method are recorded in their summaries)");
   std::vector<BatchSummary> parts;
   for (const std::string& f : a.merge) {
     if (same_file(f, a.summary))
@@ -113,6 +118,7 @@ int run_batch_command(const BatchArgs& a) {
   o.jobs = a.jobs;
   o.skip_existing = a.skip_existing;
   o.max_mean = a.max_mean;
+  o.max_mm = a.max_mm;
   o.method = a.method == "paper" ? Method::paper : Method::maskle;
   o.method_name = a.method;
   const std::string maskle = a.maskle;
@@ -171,7 +177,7 @@ Command add_batch(CLI::App& root) {
   CLI::App* c = root.add_subcommand(
       "batch",
       "Rig every character of a manifest in parallel jobs; summary JSON, CI gate, shards (docs/batch.md)\n"
-      "Exit codes: 0 all ok, 1 usage, 2 bad manifest, 4 cannot write the summary, 5 --max-mean exceeded, "
+      "Exit codes: 0 all ok, 1 usage, 2 bad manifest, 4 cannot write the summary, 5 --max-mean or --max-mm exceeded, "
       "6 a character failed");
   c->add_option("manifest", args->manifest, "Manifest: .json {\"characters\": [...]} or .csv (docs/batch.md)")
       ->group("Input");
@@ -185,6 +191,10 @@ Command add_batch(CLI::App& root) {
       ->group("Algorithm");
   c->add_option("--max-mean", args->max_mean, "Exit 5 when any character's facial mean against its gold exceeds PCT")
       ->check(CLI::Range(0.0, 100.0))
+      ->group("Gate");
+  c->add_option("--max-mm", args->max_mm,
+                "Exit 5 when any character's deformation mean against its gold exceeds MM millimetres")
+      ->check(CLI::NonNegativeNumber)
       ->group("Gate");
   c->add_option("-j,--jobs", args->jobs, "Characters in parallel (default: all cores); results do not depend on it")
       ->check(CLI::Range(0, 4096))

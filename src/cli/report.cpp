@@ -141,6 +141,16 @@ nlohmann::ordered_json compare_json(const CompareRun& run, const std::string& go
   j["scored_vertices"] = r.scored;
   j["n_vertices"] = r.vertices;
   j["missing_joints"] = r.missing_joints;
+  auto deformation = [](const Deformation& d) {
+    return nlohmann::ordered_json{{"mean_mm", d.mean_mm},   {"p95_mm", d.p95_mm},   {"max_mm", d.max_mm},
+                                  {"mean_pct", d.mean_pct}, {"p95_pct", d.p95_pct}, {"max_pct", d.max_pct}};
+  };
+  nlohmann::ordered_json def = deformation(r.deformation);
+  def["face_size_mm"] = r.face_size_mm;
+  nlohmann::ordered_json poses = nlohmann::ordered_json::object();
+  for (const PoseDeformation& p : r.poses) poses[p.pose] = deformation(p.error);
+  def["poses"] = poses;
+  j["deformation"] = def;
   j["gold"] = gold;
   j["result"] = result;
   j["gold_weights"] = run.gold_weights;

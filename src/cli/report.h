@@ -53,7 +53,9 @@ struct CompareRun {
   std::string gold_weights;  // the untruncated gold weights used, or ""
 };
 CompareRun compare_files(const std::string& gold, const std::string& result, const std::string& gold_weights = "");
-// The --json document: the scores, then the gold, result and gold-weights paths.
+// The --json document: the weight scores, the deformation error ("deformation": mean_mm, p95_mm,
+// max_mm, mean_pct, p95_pct, max_pct, face_size_mm, poses: {pose: the six figures}), then the gold,
+// result and gold-weights paths.
 nlohmann::ordered_json compare_json(const CompareRun& run, const std::string& gold, const std::string& result);
 
 }  // namespace maskle::cli

@@ -408,7 +408,8 @@ Image render_preview_image(const SkinnedMesh& result, const SkinnedMesh* gold, c
     draw_text(sheet, 6, 26,
               "GOLD " + base_name(options.gold_file) + ": FACIAL MEAN ERROR " + fmt("%.2f", scores.mean_percent) +
                   "%  WORST VERTEX " + std::to_string(scores.worst_vertex) + " (" + fmt("%.3f", scores.max_abs) +
-                  ")  DOMINANT AGREEMENT " + fmt("%.1f", 100.0 * scores.dominant_agreement) + "%",
+                  ")  DOMINANT AGREEMENT " + fmt("%.1f", 100.0 * scores.dominant_agreement) + "%  DEFORMATION MEAN " +
+                  fmt("%.2f", scores.deformation.mean_mm) + " MM (" + fmt("%.2f", scores.deformation.mean_pct) + "%)",
               text_colour);
   int y = header;
   for (const Section& s : sections) {

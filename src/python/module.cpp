@@ -583,7 +583,9 @@ The automatic marker search in full, the "marker_search" block of `maskle marker
 
 Scores a rigged result against a gold-standard rig: the dict `maskle compare --json` prints
 (case_mean, per_bone, rest, max_abs_diff, worst_vertex, dominant_agreement, scored_vertices,
-n_vertices, missing_joints, gold, result, gold_weights). gold_weights: the untruncated gold weights
+n_vertices, missing_joints, deformation, gold, result, gold_weights); deformation: the vertex
+distances in the four standard poses, {"mean_mm", "p95_mm", "max_mm", "mean_pct", "p95_pct",
+"max_pct", "face_size_mm", "poses": {pose: the same six}}. gold_weights: the untruncated gold weights
 (default: gold_weights.f32 beside the gold file when present). Facial joints missing in the result
 are listed in missing_joints (the CLI then exits 2). Raises InputError for bad files or when the
 two files do not have the same vertices.)doc");

@@ -125,6 +125,13 @@ for (const n of ['neutral', 'caricature'])
   assert(by(n).gate_exceeded && by(n).reason.includes('exceeds --max-mean'), n + ': ' + by(n).reason);
 assert(!by('copy').gate_exceeded, 'copy has no gold');"
 run 0 "--max-mean 50: under the gate, exit 0" -- "$bin" batch "$tmp/j1/good.json" --skip-existing --max-mean 50
+run 5 "--max-mm 0.001: the deformation gate exits 5" -- "$bin" batch "$tmp/j1/good.json" --skip-existing --max-mm 0.001 --summary "$tmp/j1/gate_mm.json"
+check "mm gate: the caricature exceeds, the summary has the deformation" "$tmp/j1/gate_mm.json" "
+assert(s.max_mm === 0.001 && s.max_mean === null && s.exit_code === 5, 'header ' + s.max_mm + ' ' + s.exit_code);
+const d = by('caricature').score.deformation;
+assert(d.mean_mm > 0.001 && d.p95_mm >= d.mean_mm && d.max_mm >= d.p95_mm && d.mean_pct > 0, JSON.stringify(d));
+assert(by('caricature').gate_exceeded && by('caricature').reason.includes('exceeds --max-mm'), by('caricature').reason);"
+run 0 "--max-mm 1000: under the gate, exit 0" -- "$bin" batch "$tmp/j1/good.json" --skip-existing --max-mm 1000
 run 6 "a failure outranks the gate: exit 6" -- "$bin" batch "$tmp/j1/manifest.json" --skip-existing --max-mean 0.01
 
 # --- --skip-existing: only what changed runs again; skipped outputs are untouched

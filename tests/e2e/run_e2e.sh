@@ -29,6 +29,15 @@ if (r.n_vertices !== 4491) { console.error("vertex count " + r.n_vertices); proc
 if (r.missing_joints.length) { console.error("missing " + r.missing_joints); process.exit(1); }
 if (!(r.case_mean < 1.0)) { console.error("case_mean " + r.case_mean); process.exit(1); }' "$tmp/score.json" && pass "caricature scored under 1% with all seven joints" || fail "score $(cat "$tmp/score.json")"
 expect 5 "compare --max-mean gate" "exceeds --max-mean" -- "$bin" compare --gold "$car/gold.glb" --result "$tmp/paper.glb" --max-mean 0.01
+node -e '
+const d = JSON.parse(require("fs").readFileSync(process.argv[1])).deformation;
+const poses = Object.keys(d.poses).join();
+if (poses !== "jaw_open,lip_corners_up,brows_raised,lips_apart") { console.error("poses " + poses); process.exit(1); }
+if (!(d.mean_mm > 0 && d.p95_mm >= d.mean_mm && d.max_mm >= d.p95_mm)) { console.error(JSON.stringify(d)); process.exit(1); }
+if (Math.abs(d.mean_pct - 100 * d.mean_mm / d.face_size_mm) > 1e-9) { console.error("pct " + JSON.stringify(d)); process.exit(1); }' "$tmp/score.json" && pass "compare --json has the deformation error per pose, mm and %" || fail "deformation $(cat "$tmp/score.json")"
+cp "$car/gold.glb" "$tmp/gold_alone.glb"  # no gold_weights.f32 beside it: the rig itself on both sides
+expect 0 "a gold compared with itself deforms alike (--max-mm 0)" "" -- "$bin" compare --gold "$tmp/gold_alone.glb" --result "$tmp/gold_alone.glb" --max-mm 0
+expect 5 "compare --max-mm gate" "exceeds --max-mm" -- "$bin" compare --gold "$car/gold.glb" --result "$tmp/paper.glb" --max-mm 0.01
 
 # --- bake: a Maskle from the example's gold rig, fitted back onto the same face, scored against that gold
 expect 0 "bake a Maskle from the gold rig" "" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" -o "$tmp/baked.glb"
