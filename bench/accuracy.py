@@ -354,7 +354,7 @@ def main():
 
     methods = [("maskle", "default")] + ([] if args.only_default else [("paper", "paper"), ("envelope", "envelope")])
     print()
-    print("Weight error (facial mean %%) and deformation error (the four standard poses, mm and %% of the "
+    print("Weight error (facial mean %) and deformation error (the four standard poses, mm and % of the "
           "face size; docs/algorithms/compare.md) per method:")
     print()
     head2 = ["case"]
