@@ -347,6 +347,7 @@ BatchSummary sample_summary() {
   s.method = "paper";
   s.jobs = 3;
   s.max_mean = 2.5;
+  s.max_mm = 0.75;
   s.wall_seconds = 12.25;
   BatchItem a = item(1, "alice", BatchStatus::ok);
   a.vertices = 4491;
@@ -354,7 +355,7 @@ BatchSummary sample_summary() {
   a.total_seconds = 1.6875;
   a.entry.gold = "g/alice.glb";
   a.has_score = true;
-  a.score = {3.125, 0.5, 0.75, 0.96875, 1666};
+  a.score = {3.125, 0.5, 0.75, 0.96875, 1666, {0.875, 2.25, 4.5, 0.375, 1.0, 2.0}};
   a.gate_exceeded = true;
   a.reason = "facial mean 3.12% exceeds --max-mean 2.50%";
   a.warnings = {"shrink: stopped at the iteration bound", "second \"quoted\" warning"};
@@ -379,6 +380,7 @@ TEST(BatchSummaryJson, RoundTripsEveryField) {
   EXPECT_EQ(r.method, s.method) << "method survives the round trip";
   EXPECT_EQ(r.jobs, s.jobs) << "jobs survives the round trip";
   EXPECT_DOUBLE_EQ(r.max_mean, s.max_mean) << "max_mean survives the round trip";
+  EXPECT_DOUBLE_EQ(r.max_mm, s.max_mm) << "max_mm survives the round trip";
   EXPECT_DOUBLE_EQ(r.wall_seconds, s.wall_seconds) << "wall_seconds survives the round trip";
   ASSERT_EQ(r.items.size(), s.items.size()) << "every item survives the round trip";
   for (size_t k = 0; k < s.items.size(); ++k) {
@@ -402,6 +404,12 @@ TEST(BatchSummaryJson, RoundTripsEveryField) {
     EXPECT_DOUBLE_EQ(y.score.max_abs_diff, x.score.max_abs_diff) << k;
     EXPECT_DOUBLE_EQ(y.score.dominant_agreement, x.score.dominant_agreement) << k;
     EXPECT_EQ(y.score.scored_vertices, x.score.scored_vertices) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.mean_mm, x.score.deformation.mean_mm) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.p95_mm, x.score.deformation.p95_mm) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.max_mm, x.score.deformation.max_mm) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.mean_pct, x.score.deformation.mean_pct) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.p95_pct, x.score.deformation.p95_pct) << k;
+    EXPECT_DOUBLE_EQ(y.score.deformation.max_pct, x.score.deformation.max_pct) << k;
     EXPECT_EQ(y.gate_exceeded, x.gate_exceeded) << k;
     EXPECT_EQ(y.warnings, x.warnings) << k;
   }
@@ -409,7 +417,9 @@ TEST(BatchSummaryJson, RoundTripsEveryField) {
 
   BatchSummary nogate = s;
   nogate.max_mean = -1.0;
+  nogate.max_mm = -1.0;
   EXPECT_LT(parse_summary(summary_to_json(nogate), "s.json").max_mean, 0.0) << "no gate survives the round trip";
+  EXPECT_LT(parse_summary(summary_to_json(nogate), "s.json").max_mm, 0.0) << "no mm gate survives the round trip";
 }
 
 TEST(BatchSummaryJson, CarriesTotalsAndTheExitCode) {
@@ -422,6 +432,8 @@ TEST(BatchSummaryJson, CarriesTotalsAndTheExitCode) {
   EXPECT_EQ(doc["exit_code"], int(ExitCode::batch)) << "the summary carries the batch exit code";
   EXPECT_EQ(doc["characters"][0]["status"], "ok") << "a character's status as text";
   EXPECT_EQ(doc["characters"][0]["score"]["case_mean"], 3.125) << "a scored character's facial mean";
+  EXPECT_EQ(doc["characters"][0]["score"]["deformation"]["mean_mm"], 0.875) << "a scored character's deformation";
+  EXPECT_EQ(doc["max_mm"], 0.75) << "the summary carries the --max-mm gate";
   EXPECT_TRUE(doc["characters"][1]["score"].is_null()) << "unscored";
   EXPECT_TRUE(doc["characters"][1]["gold"].is_null()) << "no gold";
   EXPECT_EQ(doc["characters"][2]["status"], "skipped") << "a skipped character's status as text";
@@ -464,13 +476,13 @@ TEST(BatchGate, AMergeJudgesTheItemsByItsOwnGate) {
   s.items.erase(s.items.begin() + 1);  // without bob: the gate decides
   ASSERT_EQ(batch_exit_code(s), int(ExitCode::gate)) << "alice exceeds 2.5 %";
 
-  apply_gate(s, 5.0);
+  apply_gate(s, Gates{5.0});
   EXPECT_DOUBLE_EQ(s.max_mean, 5.0) << "the summary records the new gate";
   EXPECT_FALSE(s.items[0].gate_exceeded) << "3.125 % is under 5 %";
   EXPECT_EQ(s.items[0].reason, "") << "the old gate's message is taken out of the reason";
   EXPECT_EQ(batch_exit_code(s), 0) << "nothing exceeds the new gate";
 
-  apply_gate(s, 0.5);
+  apply_gate(s, Gates{0.5});
   EXPECT_TRUE(s.items[0].gate_exceeded) << "3.125 % exceeds 0.5 %";
   EXPECT_EQ(s.items[0].reason, "facial mean 3.12% exceeds --max-mean 0.50%") << "the new gate's message";
   EXPECT_TRUE(s.items[2].gate_exceeded) << "a skipped character is judged from its score";
@@ -479,14 +491,30 @@ TEST(BatchGate, AMergeJudgesTheItemsByItsOwnGate) {
   EXPECT_FALSE(s.items[1].gate_exceeded) << "carol has no score";
   EXPECT_EQ(batch_exit_code(s), int(ExitCode::gate)) << "the new gate is exceeded";
 
-  apply_gate(s, 2.0);
+  apply_gate(s, Gates{2.0});
   EXPECT_EQ(s.items[2].reason, "output newer than its inputs") << "only the gate's part of the reason goes";
   EXPECT_FALSE(s.items[2].gate_exceeded) << "1 % is under 2 %";
-  apply_gate(s, -1.0);
+  apply_gate(s, Gates{});
   EXPECT_LT(s.max_mean, 0.0) << "no gate";
   EXPECT_FALSE(s.items[0].gate_exceeded) << "without a gate nothing exceeds";
   EXPECT_EQ(s.items[0].reason, "") << "without a gate no gate message";
   EXPECT_EQ(batch_exit_code(s), 0) << "ok without a gate";
+
+  // Both gates: each exceeded gate adds its message; re-judging takes out exactly those.
+  s.items[2].score.deformation.mean_mm = 0.25;
+  apply_gate(s, Gates{0.5, 0.1});
+  EXPECT_DOUBLE_EQ(s.max_mm, 0.1) << "the summary records the deformation gate";
+  EXPECT_EQ(s.items[2].reason,
+            "output newer than its inputs; facial mean 1.00% exceeds --max-mean 0.50%; deformation mean 0.250 mm "
+            "exceeds --max-mm 0.100 mm")
+      << "both gates' messages, mean first";
+  apply_gate(s, Gates{-1.0, 0.2});
+  EXPECT_TRUE(s.items[2].gate_exceeded) << "0.25 mm exceeds 0.2 mm";
+  EXPECT_EQ(s.items[2].reason, "output newer than its inputs; deformation mean 0.250 mm exceeds --max-mm 0.200 mm")
+      << "the mean gate's message goes with the mean gate, the mm gate's is the new one";
+  apply_gate(s, Gates{-1.0, 0.3});
+  EXPECT_FALSE(s.items[2].gate_exceeded) << "0.25 mm is under 0.3 mm";
+  EXPECT_EQ(s.items[2].reason, "output newer than its inputs") << "no gate message is left";
 }
 
 // ---- merging shard summaries -----------------------------------------------------------------------
@@ -572,6 +600,13 @@ TEST(BatchMerge, RejectsDuplicatesAndOtherManifests) {
             }).field(),
             "max_mean")
       << "another --max-mean is rejected";
+  BatchSummary mm_gated = s2;
+  mm_gated.max_mm = 1.0;
+  EXPECT_EQ(error_of([&] {
+              merge_summaries({s1, mm_gated}, {"a.json", "b.json"});
+            }).field(),
+            "max_mm")
+      << "another --max-mm is rejected";
   BatchSummary paper = s2;
   paper.method = "paper";
   EXPECT_EQ(error_of([&] {

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "maskle/compare.h"
 #include "maskle/fit.h"
 
 namespace maskle {
@@ -62,6 +63,7 @@ struct BatchScore {
   double max_abs_diff = 0.0;        // worst vertex's largest facial difference (0..1)
   double dominant_agreement = 0.0;  // 0..1
   unsigned scored_vertices = 0;
+  Deformation deformation;  // compare's deformation error over the four standard poses
 };
 
 struct BatchItem {
@@ -77,7 +79,7 @@ struct BatchItem {
   double total_seconds = 0.0;
   bool has_score = false;
   BatchScore score;
-  bool gate_exceeded = false;  // score.case_mean > max_mean
+  bool gate_exceeded = false;  // score.case_mean > max_mean or score.deformation.mean_mm > max_mm
   std::vector<std::string> warnings;
 };
 
@@ -88,18 +90,25 @@ struct BatchSummary {
   std::string method = "maskle";
   int jobs = 1;
   double max_mean = -1.0;        // < 0: no gate
+  double max_mm = -1.0;          // < 0: no deformation gate
   double wall_seconds = 0.0;     // merged: the longest shard
   std::vector<BatchItem> items;  // ascending manifest index
   std::vector<size_t> missing;   // merged: manifest indices no shard reported
 };
 
-// The --max-mean gate of one scored item: gate_exceeded is score.case_mean > max_mean (never without
-// a score or with max_mean < 0), and the gate's message ("facial mean 3.21% exceeds --max-mean
-// 3.00%") ends the reason. `previous_max_mean` is the gate the item was judged by before (< 0: none):
-// its message is taken out of the reason first, so that a merge can judge shards by another gate.
-void apply_gate(BatchItem& item, double max_mean, double previous_max_mean = -1.0);
-// Judges every item of `s` by `max_mean` instead of s.max_mean, and records it as s.max_mean.
-void apply_gate(BatchSummary& s, double max_mean);
+// The gates of a scored item (< 0: that gate is off).
+struct Gates {
+  double max_mean = -1.0;  // on score.case_mean, %
+  double max_mm = -1.0;    // on score.deformation.mean_mm
+};
+// Judges one scored item: gate_exceeded is score.case_mean > max_mean or the deformation mean >
+// max_mm (never without a score), and each exceeded gate's message ("facial mean 3.21% exceeds
+// --max-mean 3.00%", "deformation mean 0.512 mm exceeds --max-mm 0.500 mm") ends the reason.
+// `previous` are the gates the item was judged by before: their messages are taken out of the
+// reason first, so that a merge can judge shards by other gates.
+void apply_gate(BatchItem& item, const Gates& gates, const Gates& previous = {});
+// Judges every item of `s` by `gates` instead of s.max_mean / s.max_mm, and records them there.
+void apply_gate(BatchSummary& s, const Gates& gates);
 
 // 6 (ExitCode::batch) if any item failed or any entry is missing, else 5 (ExitCode::gate) if any
 // exceeded the gate, else 0.
@@ -110,6 +119,7 @@ struct BatchOptions {
   Shard shard;
   bool skip_existing = false;
   double max_mean = -1.0;  // < 0: no gate
+  double max_mm = -1.0;    // < 0: no gate on the deformation mean (mm)
   Method method = Method::maskle;
   std::string method_name = "maskle";
   // Maskle for entries without one; called at most once, only when some entry needs it (may throw).

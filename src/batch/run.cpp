@@ -59,7 +59,7 @@ std::string bin_beside(const std::string& output) {
 }
 
 // Scores the written output against the gold rig like `maskle compare`; sets the gate.
-void score(BatchItem& item, double max_mean) {
+void score(BatchItem& item, double max_mean, double max_mm) {
   auto t = std::chrono::steady_clock::now();
   SkinnedMesh gold = load_skinned(item.entry.gold);
   // Like `maskle compare`: the untruncated gold weights beside the gold rig, when present.
@@ -75,11 +75,11 @@ void score(BatchItem& item, double max_mean) {
   }
   item.has_score = true;
   if (item.vertices == 0) item.vertices = r.vertices;
-  item.score = {r.mean_percent, r.rest_percent, r.max_abs, r.dominant_agreement, r.scored};
-  apply_gate(item, max_mean);
+  item.score = {r.mean_percent, r.rest_percent, r.max_abs, r.dominant_agreement, r.scored, r.deformation};
+  apply_gate(item, {max_mean, max_mm});
 }
 
-void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_options, double max_mean) {
+void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_options, double max_mean, double max_mm) {
   auto t0 = std::chrono::steady_clock::now();
   const BatchEntry& e = item.entry;
   try {
@@ -115,7 +115,7 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
       item.stages.emplace_back("write", seconds_since(tw));
       item.status = BatchStatus::ok;
     }
-    if (!e.gold.empty()) score(item, max_mean);
+    if (!e.gold.empty()) score(item, max_mean, max_mm);
   } catch (const Error& err) {
     fail(item, int(err.code()), err.message());
   } catch (const std::bad_alloc&) {
@@ -156,6 +156,7 @@ BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options) {
   summary.method = options.method_name;
   summary.jobs = jobs;
   summary.max_mean = options.max_mean;
+  summary.max_mm = options.max_mm;
 
   // The items of this shard, their Maskle and the skip decision, in manifest order.
   std::string default_path, default_error;
@@ -232,11 +233,11 @@ BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options) {
       } else if (options.cancel && options.cancel->load()) {
         fail(item, int(ExitCode::batch), "not run: the batch was interrupted");
       } else if (item.status == BatchStatus::skipped) {
-        run_one(item, nullptr, fit_options, options.max_mean);  // scores the existing output
+        run_one(item, nullptr, fit_options, options.max_mean, options.max_mm);  // scores the existing output
       } else {
         const CachedMaskle& cached = maskles.at(item.entry.maskle);
         if (cached.maskle)
-          run_one(item, cached.maskle.get(), fit_options, options.max_mean);
+          run_one(item, cached.maskle.get(), fit_options, options.max_mean, options.max_mm);
         else
           fail(item, cached.code, cached.error);
       }

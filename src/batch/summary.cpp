@@ -23,7 +23,14 @@ json score_json(const BatchScore& s) {
           {"rest", s.rest},
           {"max_abs_diff", s.max_abs_diff},
           {"dominant_agreement", s.dominant_agreement},
-          {"scored_vertices", s.scored_vertices}};
+          {"scored_vertices", s.scored_vertices},
+          {"deformation",
+           {{"mean_mm", s.deformation.mean_mm},
+            {"p95_mm", s.deformation.p95_mm},
+            {"max_mm", s.deformation.max_mm},
+            {"mean_pct", s.deformation.mean_pct},
+            {"p95_pct", s.deformation.p95_pct},
+            {"max_pct", s.deformation.max_pct}}}};
 }
 
 }  // namespace
@@ -36,32 +43,53 @@ const char* status_name(BatchStatus s) {
 
 namespace {
 
-std::string gate_message(double mean, double max_mean) {
+std::string mean_gate_message(double mean, double max_mean) {
   char buf[128];
   std::snprintf(buf, sizeof buf, "facial mean %.2f%% exceeds --max-mean %.2f%%", mean, max_mean);
   return buf;
 }
 
-}  // namespace
-
-void apply_gate(BatchItem& item, double max_mean, double previous_max_mean) {
-  if (item.gate_exceeded && previous_max_mean >= 0.0) {  // take the previous gate's words out of the reason
-    const std::string old = gate_message(item.score.case_mean, previous_max_mean);
-    if (item.reason == old)
-      item.reason.clear();
-    else if (item.reason.size() > old.size() + 2 &&
-             item.reason.compare(item.reason.size() - old.size() - 2, std::string::npos, "; " + old) == 0)
-      item.reason.resize(item.reason.size() - old.size() - 2);
-  }
-  item.gate_exceeded = item.has_score && max_mean >= 0.0 && item.score.case_mean > max_mean;
-  if (!item.gate_exceeded) return;
-  const std::string message = gate_message(item.score.case_mean, max_mean);
-  item.reason = item.reason.empty() ? message : item.reason + "; " + message;
+std::string mm_gate_message(double mm, double max_mm) {
+  char buf[128];
+  std::snprintf(buf, sizeof buf, "deformation mean %.3f mm exceeds --max-mm %.3f mm", mm, max_mm);
+  return buf;
 }
 
-void apply_gate(BatchSummary& s, double max_mean) {
-  for (BatchItem& i : s.items) apply_gate(i, max_mean, s.max_mean);
-  s.max_mean = max_mean;
+// Takes `message` out of `reason` (the whole reason, or its "; "-separated part).
+void remove_message(std::string& reason, const std::string& message) {
+  if (reason == message) {
+    reason.clear();
+    return;
+  }
+  const std::string part = "; " + message;
+  const std::string::size_type at = reason.find(part);
+  if (at != std::string::npos) reason.erase(at, part.size());
+}
+
+void add_message(std::string& reason, const std::string& message) {
+  reason = reason.empty() ? message : reason + "; " + message;
+}
+
+}  // namespace
+
+void apply_gate(BatchItem& item, const Gates& gates, const Gates& previous) {
+  if (item.gate_exceeded) {  // take the previous gates' words out of the reason
+    if (previous.max_mean >= 0.0)
+      remove_message(item.reason, mean_gate_message(item.score.case_mean, previous.max_mean));
+    if (previous.max_mm >= 0.0)
+      remove_message(item.reason, mm_gate_message(item.score.deformation.mean_mm, previous.max_mm));
+  }
+  const bool over_mean = item.has_score && gates.max_mean >= 0.0 && item.score.case_mean > gates.max_mean;
+  const bool over_mm = item.has_score && gates.max_mm >= 0.0 && item.score.deformation.mean_mm > gates.max_mm;
+  item.gate_exceeded = over_mean || over_mm;
+  if (over_mean) add_message(item.reason, mean_gate_message(item.score.case_mean, gates.max_mean));
+  if (over_mm) add_message(item.reason, mm_gate_message(item.score.deformation.mean_mm, gates.max_mm));
+}
+
+void apply_gate(BatchSummary& s, const Gates& gates) {
+  for (BatchItem& i : s.items) apply_gate(i, gates, {s.max_mean, s.max_mm});
+  s.max_mean = gates.max_mean;
+  s.max_mm = gates.max_mm;
 }
 
 int batch_exit_code(const BatchSummary& s) {
@@ -85,6 +113,7 @@ std::string summary_to_json(const BatchSummary& s) {
   doc["method"] = s.method;
   doc["jobs"] = s.jobs;
   doc["max_mean"] = s.max_mean >= 0.0 ? json(s.max_mean) : json(nullptr);
+  doc["max_mm"] = s.max_mm >= 0.0 ? json(s.max_mm) : json(nullptr);
   size_t counts[3] = {0, 0, 0}, gated = 0;
   json chars = json::array();
   for (const BatchItem& i : s.items) {
@@ -142,6 +171,8 @@ BatchSummary parse_summary(const std::string& text, const std::string& file) {
     s.jobs = get(doc, "jobs", "").get<int>();
     const json& mm = get(doc, "max_mean", "");
     s.max_mean = mm.is_null() ? -1.0 : mm.get<double>();
+    const json& mmm = get(doc, "max_mm", "");
+    s.max_mm = mmm.is_null() ? -1.0 : mmm.get<double>();
     s.wall_seconds = get(doc, "wall_seconds", "").get<double>();
     s.missing = get(doc, "missing", "").get<std::vector<size_t>>();
     const json& chars = get(doc, "characters", "");
@@ -182,9 +213,17 @@ BatchSummary parse_summary(const std::string& text, const std::string& file) {
       if (!sc.is_null()) {
         i.has_score = true;
         const std::string sp = at + "score.";
-        i.score = {get(sc, "case_mean", sp).get<double>(), get(sc, "rest", sp).get<double>(),
-                   get(sc, "max_abs_diff", sp).get<double>(), get(sc, "dominant_agreement", sp).get<double>(),
-                   get(sc, "scored_vertices", sp).get<unsigned>()};
+        i.score.case_mean = get(sc, "case_mean", sp).get<double>();
+        i.score.rest = get(sc, "rest", sp).get<double>();
+        i.score.max_abs_diff = get(sc, "max_abs_diff", sp).get<double>();
+        i.score.dominant_agreement = get(sc, "dominant_agreement", sp).get<double>();
+        i.score.scored_vertices = get(sc, "scored_vertices", sp).get<unsigned>();
+        const json& d = get(sc, "deformation", sp);
+        const std::string dp = sp + "deformation.";
+        Deformation& e = i.score.deformation;
+        e = {get(d, "mean_mm", dp).get<double>(), get(d, "p95_mm", dp).get<double>(),
+             get(d, "max_mm", dp).get<double>(),  get(d, "mean_pct", dp).get<double>(),
+             get(d, "p95_pct", dp).get<double>(), get(d, "max_pct", dp).get<double>()};
       }
       i.gate_exceeded = get(c, "gate_exceeded", at).get<bool>();
       i.warnings = get(c, "warnings", at).get<std::vector<std::string>>();
@@ -216,9 +255,13 @@ BatchSummary merge_summaries(const std::vector<BatchSummary>& summaries, const s
                         "'" + s.manifest + "' (" + std::to_string(s.manifest_entries) +
                             " entries) is not the manifest of " + name(0) + " ('" + m.manifest + "', " +
                             std::to_string(m.manifest_entries) + " entries)");
-    if (s.method != m.method || s.max_mean != m.max_mean)
-      throw input_error(file, s.method != m.method ? "method" : "max_mean",
-                        "differs from " + name(0) + ": shards of one batch run with the same --method and --max-mean");
+    if (s.method != m.method || s.max_mean != m.max_mean || s.max_mm != m.max_mm)
+      throw input_error(
+          file,
+          s.method != m.method       ? "method"
+          : s.max_mean != m.max_mean ? "max_mean"
+                                     : "max_mm",
+          "differs from " + name(0) + ": shards of one batch run with the same --method, --max-mean and --max-mm");
     for (const BatchItem& i : s.items) {
       if (i.index >= m.manifest_entries)
         throw input_error(file, "characters", "index " + std::to_string(i.index) + " is outside the manifest");

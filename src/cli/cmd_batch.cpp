@@ -24,6 +24,7 @@ struct BatchArgs {
   std::vector<std::string> merge;
   int jobs = 0;
   double max_mean = -1.0;
+  double max_mm = -1.0;
   bool skip_existing = false;
   bool quiet = false;
 };
@@ -76,7 +77,11 @@ void print_table(const BatchSummary& s) {
                 i.total_seconds, mean, i.reason.c_str());
   }
   std::printf("%zu ok, %zu failed, %zu skipped", counts[0], counts[1], counts[2]);
-  if (gated > 0) std::printf(", %zu over --max-mean %.2f%%", gated, s.max_mean);
+  if (gated > 0) {
+    std::printf(", %zu over", gated);
+    if (s.max_mean >= 0.0) std::printf(" --max-mean %.2f%%", s.max_mean);
+    if (s.max_mm >= 0.0) std::printf("%s --max-mm %.3f mm", s.max_mean >= 0.0 ? " or" : "", s.max_mm);
+  }
   if (!s.missing.empty()) std::printf(", %zu missing from every shard", s.missing.size());
   std::printf(" (%.1f s)\n", s.wall_seconds);
 }
@@ -93,7 +98,7 @@ int run_merge(const BatchArgs& a) {
   if (a.summary.empty()) throw Error(ExitCode::usage, "", "--summary", "--merge-summaries needs --summary OUT.json");
   if (a.shard != "1/1" || a.jobs != 0 || a.skip_existing || !a.maskle.empty() || a.method != "maskle")
     throw Error(ExitCode::usage, "", "--merge-summaries",
-                "only takes --summary and --max-mean (the shards' --shard, -j, --skip-existing, --maskle and "
+                "only takes --summary, --max-mean and --max-mm (the shards' --shard, -j, --skip-existing, --maskle and "
                 "--method are recorded in their summaries)");
   std::vector<BatchSummary> parts;
   for (const std::string& f : a.merge) {
@@ -102,7 +107,9 @@ int run_merge(const BatchArgs& a) {
     parts.push_back(parse_summary(read_file(f), f));
   }
   BatchSummary merged = merge_summaries(parts, a.merge);
-  if (a.max_mean >= 0.0) apply_gate(merged, a.max_mean);  // else the shards' own gate, if any
+  // A gate given to the merge judges every scored character again; a gate not given stays the shards'.
+  if (a.max_mean >= 0.0 || a.max_mm >= 0.0)
+    apply_gate(merged, {a.max_mean >= 0.0 ? a.max_mean : merged.max_mean, a.max_mm >= 0.0 ? a.max_mm : merged.max_mm});
   return finish(merged, a.summary);
 }
 
@@ -114,6 +121,7 @@ int run_batch_command(const BatchArgs& a) {
   o.jobs = a.jobs;
   o.skip_existing = a.skip_existing;
   o.max_mean = a.max_mean;
+  o.max_mm = a.max_mm;
   o.method = a.method == "paper" ? Method::paper : Method::maskle;
   o.method_name = a.method;
   const std::string maskle = a.maskle;
@@ -172,7 +180,7 @@ Command add_batch(CLI::App& root) {
   CLI::App* c = root.add_subcommand(
       "batch",
       "Rig every character of a manifest in parallel jobs; summary JSON, CI gate, shards (docs/batch.md)\n"
-      "Exit codes: 0 all ok, 1 usage, 2 bad manifest, 4 cannot write the summary, 5 --max-mean exceeded, "
+      "Exit codes: 0 all ok, 1 usage, 2 bad manifest, 4 cannot write the summary, 5 --max-mean or --max-mm exceeded, "
       "6 a character failed");
   c->add_option("manifest", args->manifest, "Manifest: .json {\"characters\": [...]} or .csv (docs/batch.md)")
       ->group("Input");
@@ -186,6 +194,10 @@ Command add_batch(CLI::App& root) {
       ->group("Algorithm");
   c->add_option("--max-mean", args->max_mean, "Exit 5 when any character's facial mean against its gold exceeds PCT")
       ->check(CLI::Range(0.0, 100.0))
+      ->group("Gate");
+  c->add_option("--max-mm", args->max_mm,
+                "Exit 5 when any character's deformation mean against its gold exceeds MM millimetres")
+      ->check(CLI::NonNegativeNumber)
       ->group("Gate");
   c->add_option("-j,--jobs", args->jobs, "Characters in parallel (default: all cores); results do not depend on it")
       ->check(CLI::Range(0, 4096))
