@@ -47,6 +47,7 @@ add_library(maskle_core STATIC
   src/gltf/geometry.cpp
   src/gltf/skin.cpp
   src/gltf/read_face.cpp
+  src/gltf/existing_joints.cpp
   src/gltf/write.cpp
   src/gltf/rig_merge.cpp
   src/gltf/maskle_format.cpp

@@ -1,7 +1,8 @@
 // Tests of faces that already have a skin and of rigid bindings (src/gltf/skin.cpp,
-// rig_merge.cpp): the skinned face is read in its rest pose, the facial joints are merged into
-// the existing skin under a parent joint whose weights they are carved out of (the body's
-// weights, morph targets and node untouched), --parent-joint, and --bind.
+// rig_merge.cpp, existing_joints.cpp): the skinned face is read in its rest pose, the facial
+// joints are merged into the existing skin under a parent joint whose weights they are carved out
+// of (the body's weights, morph targets and node untouched), --parent-joint, --bind, and joints
+// named like the rig's replaced (re-rigging).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -202,6 +203,173 @@ TEST(GltfIo, BindMeshRigidlyToAJoint) {
     EXPECT_NE(e.field().find("--bind"), std::string::npos) << what << ": " << e.what();
     EXPECT_FALSE(exists(tmp_path("bind_bad.glb"))) << what << ": no output";
   }
+}
+
+// ================================================================================================
+// Re-rigging: joints named like the rig's are replaced (replace_existing_joints)
+// ================================================================================================
+
+// Names of the nodes of a written GLB.
+std::vector<std::string> node_names(const std::string& path) {
+  std::vector<std::string> names;
+  for (const json& n : read_glb(path).doc["nodes"]) names.push_back(n.value("name", ""));
+  return names;
+}
+
+TEST(GltfIo, RiggedOutputRiggedAgainGivesTheSameRig) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g)});
+  const float s = std::sqrt(0.5f);
+  g.mesh_node("eye", {quad_primitive(g)},
+              {{"translation", {0.3, 0.6, 0.1}}, {"rotation", {0, s, 0, s}}, {"scale", {0.1, 0.1, 0.1}}});
+  const std::string in = tmp_path("rerig_in.glb"), once = tmp_path("rerig_once.glb"),
+                    twice = tmp_path("rerig_twice.glb");
+  g.write_glb(in);
+  RigWriteOptions o;
+  o.bind = {{"eye", "joint1"}};
+  FaceScene f = load_face(in, {"face"});
+  const FaceRig rig = test_rig(f, 2);
+  write_rigged_face(f, rig, once, o);
+
+  FaceScene r = load_face(once, {"face"});
+  ASSERT_EQ(r.skin, 0) << "the rigged output has a skin";
+  Error e = error_of([&] { write_rigged_face(r, rig, tmp_path("rerig_dup.glb"), o); }, "rig joints already there");
+  EXPECT_EQ(e.code(), ExitCode::input) << "writing over joints of the same names is refused: " << e.what();
+  EXPECT_NE(std::string(e.what()).find("'rest'"), std::string::npos) << "names the joint: " << e.what();
+  EXPECT_FALSE(exists(tmp_path("rerig_dup.glb"))) << "no output";
+  e = error_of([&] { replace_existing_joints(r, rig.joint_names, ExistingJoints::error); }, "error mode");
+  EXPECT_EQ(e.code(), ExitCode::input) << e.what();
+  EXPECT_EQ(e.file(), once) << "names the file: " << e.what();
+  EXPECT_EQ(e.field().rfind("nodes[", 0), 0u) << "names the joint's node: " << e.what();
+  EXPECT_NE(std::string(e.what()).find("'rest'"), std::string::npos) << "names the joint: " << e.what();
+  EXPECT_EQ(r.skin, 0) << "error mode leaves the face as it was";
+
+  const std::vector<std::string> replaced = replace_existing_joints(r, rig.joint_names);
+  EXPECT_EQ(replaced, rig.joint_names) << "every joint of the skin is one of the rig's";
+  EXPECT_EQ(r.skin, -1) << "the skin had nothing else: the face has no skin any more";
+  EXPECT_TRUE(r.skin_joint_names.empty()) << "no skin joints";
+  ASSERT_FALSE(r.warnings.empty()) << "the replacement is reported";
+  for (const std::string& name : rig.joint_names)
+    EXPECT_NE(r.warnings.back().find("'" + name + "'"), std::string::npos)
+        << "names " << name << ": " << r.warnings.back();
+  ASSERT_EQ(r.mesh.positions.size(), f.mesh.positions.size()) << "same vertices";
+  for (size_t i = 0; i < f.mesh.positions.size(); ++i)
+    EXPECT_EQ(r.mesh.positions[i], f.mesh.positions[i]) << "vertex " << i << " exactly where the fit saw it first";
+  EXPECT_EQ(r.mesh.normals, f.mesh.normals) << "normals as before";
+  write_rigged_face(r, rig, twice, o);
+
+  SkinnedMesh a = load_skinned(once, 4), b = load_skinned(twice, 4);
+  EXPECT_EQ(b.joint_names, a.joint_names) << "the rig's joints once, as in the first output";
+  EXPECT_EQ(b.joint_parents, a.joint_parents) << "same hierarchy";
+  EXPECT_EQ(b.weights, a.weights) << "same weights, to the float";
+  EXPECT_EQ(b.joint_positions, a.joint_positions) << "same joint positions";
+  EXPECT_EQ(node_names(twice), node_names(once)) << "no node left over from the first rig";
+  const FaceScene eye_once = load_face(once, {"eye"}), eye_twice = load_face(twice, {"eye"});
+  for (size_t i = 0; i < 4; ++i)
+    EXPECT_LT(glm::length(eye_twice.mesh.positions[i] - eye_once.mesh.positions[i]), 1e-6f)
+        << "eye vertex " << i << ": re-parented off the old joint1 and bound to the new one, world kept";
+  EXPECT_VALID(twice);
+}
+
+// The quad skinned to a body with teeth: spine (root, origin) -> head (0, 0.5, 0) -> teeth, and
+// arm_l (0.5, 0, 0). With `jaw`, a body joint named like the Maskle's sits between head and teeth
+// (translation (0, -0.25, 0)) and takes 0.25 of head's 0.75 on vertex 0; without it, teeth hangs
+// under head at the same place and head keeps 0.75. Every joint binds the mesh 2 up.
+Gltf body_with_teeth(bool jaw) {
+  Gltf g;
+  json prim = quad_primitive(g);
+  // Skin joints: 0 spine, 1 head, 2 arm_l, 3 teeth, 4 jaw.
+  std::vector<uint8_t> joints = {0, 1, uint8_t(jaw ? 4 : 0), 0, 0, 1, 0, 0, 0, 1, 3, 0, 0, 2, 1, 0};
+  std::vector<float> weights = {
+      0.25f, jaw ? 0.5f : 0.75f, jaw ? 0.25f : 0.0f, 0, 0.25f, 0.75f, 0, 0, 0.25f, 0.5f, 0.25f, 0, 0.1f, 0.5f, 0.4f, 0};
+  prim["attributes"]["JOINTS_0"] = g.accessor(bytes_of(joints), kUByte, "VEC4", 4);
+  prim["attributes"]["WEIGHTS_0"] = g.accessor(bytes_of(weights), kFloat, "VEC4", 4);
+  g.mesh_node("face", {prim}, {{"skin", 0}});
+  g.doc["nodes"].push_back({{"name", "spine"}, {"children", {2, 3}}});
+  g.doc["nodes"].push_back({{"name", "head"}, {"translation", {0, 0.5, 0}}, {"children", {jaw ? 5 : 4}}});
+  g.doc["nodes"].push_back({{"name", "arm_l"}, {"translation", {0.5, 0, 0}}});
+  g.doc["nodes"].push_back({{"name", "teeth"}, {"translation", {0, jaw ? 0.0 : -0.25, 0.125}}});
+  if (jaw) g.doc["nodes"].push_back({{"name", "jaw"}, {"translation", {0, -0.25, 0}}, {"children", {4}}});
+  g.doc["scenes"][0]["nodes"].push_back(1);
+  std::vector<glm::vec3> world = {glm::vec3(0), glm::vec3(0, 0.5f, 0), glm::vec3(0.5f, 0, 0),
+                                  glm::vec3(0, 0.25f, 0.125f)};
+  if (jaw) world.push_back(glm::vec3(0, 0.25f, 0));
+  std::vector<float> ibm;
+  for (glm::vec3 t : world) {
+    glm::mat4 m(1.0f);
+    m[3] = glm::vec4(-t + glm::vec3(0, 2, 0), 1.0f);
+    ibm.insert(ibm.end(), glm::value_ptr(m), glm::value_ptr(m) + 16);
+  }
+  json skin_joints = jaw ? json{1, 2, 3, 4, 5} : json{1, 2, 3, 4};
+  g.doc["skins"] = {{{"joints", skin_joints},
+                     {"skeleton", 1},
+                     {"inverseBindMatrices", g.accessor(bytes_of(ibm), kFloat, "MAT4", world.size())}}};
+  return g;
+}
+
+TEST(GltfIo, BodyJointNamedLikeTheMasklesIsReplaced) {
+  const std::string with = tmp_path("jaw_body.glb"), without = tmp_path("jawless_body.glb");
+  body_with_teeth(true).write_glb(with);
+  body_with_teeth(false).write_glb(without);
+  FaceScene plain = load_face(without), f = load_face(with);
+  const FaceRig rig = facial_rig(plain);  // rest, jaw, lip
+  const std::vector<std::string> replaced = replace_existing_joints(f, rig.joint_names);
+  EXPECT_EQ(replaced, std::vector<std::string>{"jaw"}) << "the body's jaw, nothing else";
+  EXPECT_EQ(f.skin_joint_names, (std::vector<std::string>{"spine", "head", "arm_l", "teeth"}))
+      << "jaw left the skin, the other joints stay in order";
+  ASSERT_FALSE(f.warnings.empty()) << "the replacement is reported";
+  EXPECT_NE(f.warnings.back().find("'jaw'"), std::string::npos) << "names jaw: " << f.warnings.back();
+  EXPECT_NE(f.warnings.back().find("'head'"), std::string::npos)
+      << "names where its weight went: " << f.warnings.back();
+  for (size_t i = 0; i < 4; ++i) EXPECT_EQ(f.mesh.positions[i], plain.mesh.positions[i]) << "rest pose of vertex " << i;
+
+  const std::string out = tmp_path("jaw_body_out.glb"), ref = tmp_path("jawless_body_out.glb");
+  RigWriteReport r = write_rigged_face(f, rig, out, RigWriteOptions{});
+  write_rigged_face(plain, rig, ref, RigWriteOptions{});
+  EXPECT_EQ(r.parent_joint, "head") << "the facial joints go under head, not under a Maskle joint";
+  SkinnedMesh a = load_skinned(out, 4), b = load_skinned(ref, 4);
+  EXPECT_EQ(a.joint_names, (std::vector<std::string>{"spine", "head", "arm_l", "teeth", "jaw", "lip"}))
+      << "one jaw: the new one";
+  EXPECT_EQ(a.joint_names, b.joint_names) << "as rigging the body that never had a jaw";
+  EXPECT_EQ(a.joint_parents, b.joint_parents) << "teeth now under head, as in the body without a jaw";
+  EXPECT_EQ(a.weights, b.weights) << "jaw's weight returned to head, then the same merge: the same weights";
+  EXPECT_EQ(a.weights[2 * 6 + 3], 0.25f) << "teeth keeps its weight";
+  EXPECT_EQ(a.joint_positions[3], glm::vec3(0, 0.25f, 0.125f)) << "teeth stays where it was";
+  EXPECT_EQ(a.joint_positions, b.joint_positions) << "joints where they are in the jawless rig";
+  EXPECT_EQ(node_names(out).size(), node_names(ref).size()) << "the old jaw node is gone";
+  EXPECT_VALID(out);
+
+  // The merged output rigged again: the merged facial joints are replaced, their weight returns
+  // to head; the carve is undone up to float rounding of the split.
+  FaceScene again = load_face(out);
+  EXPECT_EQ(replace_existing_joints(again, rig.joint_names), (std::vector<std::string>{"jaw", "lip"}))
+      << "the facial joints of the first merge";
+  const std::string out2 = tmp_path("jaw_body_out2.glb");
+  EXPECT_EQ(write_rigged_face(again, rig, out2, RigWriteOptions{}).parent_joint, "head") << "under head again";
+  SkinnedMesh c = load_skinned(out2, 4);
+  ASSERT_EQ(c.joint_names, a.joint_names) << "no duplicate names";
+  for (size_t i = 0; i < a.weights.size(); ++i) EXPECT_NEAR(c.weights[i], a.weights[i], 1e-6f) << "weight " << i;
+  EXPECT_VALID(out2);
+
+  // A parent joint named like a Maskle joint is refused.
+  RigWriteOptions o;
+  o.parent_joint = "jaw";
+  Error e = error_of([&] { check_rig_write_options(plain, rig.joint_names, o); }, "--parent-joint jaw");
+  EXPECT_EQ(e.code(), ExitCode::usage) << e.what();
+  EXPECT_EQ(e.field(), "--parent-joint") << e.what();
+}
+
+TEST(GltfIo, ReplacedRootWithoutAnHeirIsAnInputError) {
+  Gltf g = skinned_quad();
+  g.doc["nodes"][1]["name"] = "rest";  // the body's root, named like the Maskle's root
+  const std::string in = tmp_path("rest_root.glb");
+  g.write_glb(in);
+  FaceScene f = load_face(in);
+  Error e = error_of([&] { replace_existing_joints(f, facial_rig(f).joint_names); }, "root named rest");
+  EXPECT_EQ(e.code(), ExitCode::input) << e.what();
+  EXPECT_EQ(e.field(), "nodes[1]") << e.what();
+  EXPECT_NE(std::string(e.what()).find("rename it"), std::string::npos) << "says what to do: " << e.what();
+  EXPECT_EQ(f.skin_joint_names, (std::vector<std::string>{"rest", "head", "arm_l", "arm_r"})) << "face unchanged";
 }
 
 }  // namespace

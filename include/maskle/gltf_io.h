@@ -50,6 +50,27 @@ FaceScene load_face(const std::string& path, const FaceLoadOptions& options = {}
 // other than data URIs (external .bin, images) are an input error: nothing is read from disk.
 FaceScene load_face_from_memory(const std::string& bytes, const std::string& name, const FaceLoadOptions& options = {});
 
+// What to do when the face's skin already has joints named like the rig's (a face that maskle
+// rigged before, or a body skin with its own `jaw`).
+enum class ExistingJoints {
+  replace,  // replace them (replace_existing_joints below)
+  error,    // Error(input, face path, nodes[n]) naming the first such joint
+};
+
+// Makes `face` ready for a rig whose joints are named `rig_joint_names` (the Maskle's, its root
+// "rest" included). Every joint of the face's skin with one of those names is replaced: its
+// weight, on every mesh skinned by that skin, returns to its nearest ancestor joint of the skin
+// that has none of those names; it leaves the skin, and leaves the node tree unless an animation
+// or another skin uses it or it holds a mesh or camera (its other children then hang under its
+// parent, world transforms kept). A skin left with no joints is removed: the face is then
+// rigged as one without a skin, its bind-pose geometry (mesh space) read with the node's own
+// transform cleared (skinning ignored it). The geometry, skin and skin_joint_names of `face` are
+// read again from the changed document, a warning names what was replaced, and the names are
+// returned (empty: nothing to replace, `face` unchanged). Throws Error(input, face path, nodes[n])
+// in `error` mode, or when a replaced joint has no such ancestor while other joints stay.
+std::vector<std::string> replace_existing_joints(FaceScene& face, const std::vector<std::string>& rig_joint_names,
+                                                 ExistingJoints mode = ExistingJoints::replace);
+
 // Writes the face with the rig: joint nodes (root at the top level, translation only), a skin with
 // inverse bind matrices, JOINTS_0/WEIGHTS_0 on every primitive of the face mesh. Format follows the
 // extension (.glb, or .gltf with a .bin beside it). Written to a temporary file in the same
@@ -78,7 +99,9 @@ struct RigWriteReport {
   std::vector<std::string> warnings;
 };
 // The checks of `options` that need only the names (done again by write_rigged_face): lets the
-// CLI refuse a bad --parent-joint or --bind before fitting. Throws Error(usage) as described above.
+// CLI refuse a bad --parent-joint or --bind before fitting. Throws Error(usage) as described above,
+// and for a parent joint named like a rig joint; Error(input) when the face's skin has a joint
+// named like a rig joint (replace_existing_joints was not called).
 void check_rig_write_options(const FaceScene& face, const std::vector<std::string>& rig_joint_names,
                              const RigWriteOptions& options);
 // write_rigged_face with options; the 3-argument form uses the defaults.

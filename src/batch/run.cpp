@@ -94,6 +94,7 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
         if (!in->empty() && same_file(*in, e.output))
           throw Error(ExitCode::usage, e.output, "output", "the output path is one of the inputs");
       FaceScene face = load_face(e.face);
+      replace_existing_joints(face, maskle->joint_names);
       item.vertices = unsigned(face.mesh.positions.size());
       item.warnings = face.warnings;
       MarkerIndices markers;

@@ -14,8 +14,8 @@ namespace maskle::cli {
 namespace {
 
 struct FitArgs {
-  std::string input, markers, output, maskle, mesh, node, parent_joint, report, preview, method = "maskle",
-                                                                                         transfer = "rays";
+  std::string input, markers, output, maskle, mesh, node, parent_joint, report, preview,
+      method = "maskle", transfer = "rays", existing_joints = "replace";
   std::vector<std::string> bind;  // MESH=JOINT
   int smooth = -1;
   int max_iterations = -1;
@@ -91,6 +91,8 @@ int run_fit(const FitArgs& a) {
     face = load_face(a.input, FaceLoadOptions{a.mesh, a.node});
     if (!a.markers.empty()) markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
     maskle = load_maskle(maskle_path);
+    replace_existing_joints(face, maskle.joint_names,
+                            a.existing_joints == "error" ? ExistingJoints::error : ExistingJoints::replace);
     check_rig_write_options(face, maskle.joint_names, write_options);
     count_loaded(st, face, maskle);
   }
@@ -167,6 +169,11 @@ Command add_fit(CLI::App& root) {
   c->add_option("--node", args->node, "Name of the face's node (instead of --mesh)")->excludes(mesh)->group("Input");
   c->add_option("--parent-joint", args->parent_joint,
                 "Face with a skin: the joint the facial joints go under; default: the joint that dominates the face")
+      ->group("Input");
+  c->add_option("--existing-joints", args->existing_joints,
+                "Face whose skin has joints named like the Maskle's (rigged before): replace (default: their "
+                "weights return to their parent joint) or error (exit 2)")
+      ->check(CLI::IsMember({"replace", "error"}))
       ->group("Input");
   c->add_option("--bind", args->bind,
                 "MESH=JOINT: bind a separate mesh (eyeball, teeth) rigidly to a joint; repeatable")

@@ -4,9 +4,9 @@
 // decompress.cpp (Draco and meshopt input to the plain glTF it stands for, through
 // draco_decode.cpp and meshopt_decode.cpp), node.cpp (hierarchy and world matrices),
 // accessor.cpp, geometry.cpp (mesh geometry in world space), skin.cpp (skins, load_skinned),
-// read_face.cpp (load_face), write.cpp (the Appender and serialisation), rig_merge.cpp
-// (write_rigged_face) and maskle_format.cpp (load_maskle, write_maskle). Section numbers cite the
-// glTF 2.0 specification (https://registry.khronos.org/glTF/specs/2.0/glTF-2.0.html).
+// read_face.cpp (load_face), existing_joints.cpp (replace_existing_joints), write.cpp (the
+// Appender and serialisation), rig_merge.cpp (write_rigged_face) and maskle_format.cpp (load_maskle, write_maskle).
+// Section numbers cite the glTF 2.0 specification (https://registry.khronos.org/glTF/specs/2.0/glTF-2.0.html).
 #pragma once
 #include <cstddef>
 #include <cstdint>
@@ -145,6 +145,8 @@ void visit_from_roots(const Model& m, const std::vector<int>& parent, Visit&& vi
     for (int c : m.nodes[size_t(n)].children) stack.push_back(c);
   }
 }
+// Local matrix of a node: `matrix` (column-major) or T * R * S.
+glm::dmat4 local_matrix(const tinygltf::Node& n);
 bool has_local_transform(const tinygltf::Node& n);
 std::vector<glm::dmat4> world_matrices(const Model& m);
 int active_scene(const Model& m);
@@ -192,6 +194,12 @@ void read_joints(const Model& m, int skin, std::vector<std::string>& names, std:
 std::vector<glm::dmat4> inverse_bind_matrices(const Model& m, int skin, const std::string& file);
 void pose_skinned_face(const Model& m, int node, const std::vector<glm::dmat4>& world, Geometry& g,
                        const std::string& file);
+
+// ---- read_face.cpp: the face ---------------------------------------------------------------------
+
+// Reads world, skin, skin_joint_names, mesh, normals_from_file and primitive_vertex_offsets of
+// face.node / face.mesh_index in `m`: world space, or the skinned rest pose when the node has a skin.
+void read_face_geometry(const Model& m, FaceScene& face);
 
 // ---- write.cpp: appending data, serialisation ---------------------------------------------------
 

@@ -19,9 +19,6 @@ std::vector<int> node_parents(const Model& m) {
   return parent;
 }
 
-namespace {
-
-// Local matrix of a node: `matrix` (column-major) or T * R * S.
 glm::dmat4 local_matrix(const tinygltf::Node& n) {
   if (n.matrix.size() == 16) return glm::make_mat4(n.matrix.data());
   glm::dmat4 t(1.0), r(1.0), s(1.0);
@@ -38,8 +35,6 @@ glm::dmat4 local_matrix(const tinygltf::Node& n) {
         glm::dmat3(glm::dvec3(n.scale[0], 0, 0), glm::dvec3(0, n.scale[1], 0), glm::dvec3(0, 0, n.scale[2])));
   return t * r * s;
 }
-
-}  // namespace
 
 bool has_local_transform(const tinygltf::Node& n) { return local_matrix(n) != glm::dmat4(1.0); }
 

@@ -16,6 +16,26 @@ namespace maskle {
 
 using namespace gltf;
 
+namespace gltf {
+
+void read_face_geometry(const Model& m, FaceScene& face) {
+  const std::vector<glm::dmat4> world = world_matrices(m);
+  face.world = glm::mat4(world[size_t(face.node)]);
+  face.skin = m.nodes[size_t(face.node)].skin;
+  face.skin_joint_names.clear();
+  Geometry g =
+      read_geometry(m, face.mesh_index, face.skin >= 0 ? glm::dmat4(1.0) : world[size_t(face.node)], face.path);
+  if (face.skin >= 0) {
+    pose_skinned_face(m, face.node, world, g, face.path);
+    for (int j : m.skins[size_t(face.skin)].joints) face.skin_joint_names.push_back(m.nodes[size_t(j)].name);
+  }
+  face.mesh = std::move(g.mesh);
+  face.normals_from_file = g.normals_from_file;
+  face.primitive_vertex_offsets = std::move(g.offsets);
+}
+
+}  // namespace gltf
+
 namespace {
 
 FaceScene face_of_model(std::shared_ptr<FaceScene::Document> doc, const std::string& path,
@@ -85,17 +105,7 @@ FaceScene face_of_model(std::shared_ptr<FaceScene::Document> doc, const std::str
   face.node = node;
   face.mesh_index = mesh;
   face.mesh_name = m.meshes[size_t(mesh)].name;
-  const std::vector<glm::dmat4> world = world_matrices(m);
-  face.world = glm::mat4(world[size_t(face.node)]);
-  face.skin = m.nodes[size_t(node)].skin;
-  Geometry g = read_geometry(m, mesh, face.skin >= 0 ? glm::dmat4(1.0) : world[size_t(face.node)], path);
-  if (face.skin >= 0) {
-    pose_skinned_face(m, node, world, g, path);
-    for (int j : m.skins[size_t(face.skin)].joints) face.skin_joint_names.push_back(m.nodes[size_t(j)].name);
-  }
-  face.mesh = std::move(g.mesh);
-  face.normals_from_file = g.normals_from_file;
-  face.primitive_vertex_offsets = std::move(g.offsets);
+  read_face_geometry(m, face);
   face.document = std::move(doc);
   return face;
 }

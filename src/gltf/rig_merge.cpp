@@ -464,6 +464,17 @@ using namespace gltf;
 void check_rig_write_options(const FaceScene& face, const std::vector<std::string>& rig_joint_names,
                              const RigWriteOptions& options) {
   const Model& m = face.document->model;
+  if (face.skin >= 0)
+    for (int j : m.skins[size_t(face.skin)].joints)
+      if (std::find(rig_joint_names.begin(), rig_joint_names.end(), m.nodes[size_t(j)].name) != rig_joint_names.end())
+        throw input_error(
+            face.path, indexed("nodes", size_t(j)),
+            "the face's skin already has a joint named '" + m.nodes[size_t(j)].name +
+                "', one of the rig's joints; replace_existing_joints replaces such joints before the fit");
+  if (!options.parent_joint.empty() &&
+      std::find(rig_joint_names.begin(), rig_joint_names.end(), options.parent_joint) != rig_joint_names.end())
+    throw Error(ExitCode::usage, face.path, "--parent-joint",
+                "'" + options.parent_joint + "' is one of the Maskle's joints; the facial joints cannot go under it");
   if (face.skin < 0 && !options.parent_joint.empty())
     throw Error(ExitCode::usage, face.path, "--parent-joint", "the face has no skin to add the facial joints to");
   if (!options.parent_joint.empty() && std::find(face.skin_joint_names.begin(), face.skin_joint_names.end(),

@@ -251,6 +251,7 @@ std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_a
       if (markers_in.kind != MarkersArg::search)
         rig->markers = resolve_markers(markers_in, uint32_t(face.mesh.positions.size()));
       maskle = load_maskle(maskle_path);
+      replace_existing_joints(face, maskle.joint_names);
       check_rig_write_options(face, maskle.joint_names, RigWriteOptions{});
       cli::count_loaded(st, face, maskle);
     }

@@ -2,6 +2,9 @@
 //   node robust_check.js weights A B MAX_PERCENT
 //     the skin weights of A and B, by joint name vertex by vertex (regardless of units); prints the
 //     mean per-vertex difference (sum |a - b| / 2, in %), exit 0 when below MAX_PERCENT
+//   node robust_check.js same-weights A B MAX_ABS
+//     the skin weights of A and B, by joint name vertex by vertex; prints the largest absolute
+//     difference of one weight, exit 0 when it is at most MAX_ABS (0: the same floats)
 //   node robust_check.js bound OUT.glb MESH=JOINT...
 //     each MESH node is a child of the joint node JOINT, and none is a scene root (--bind)
 //   node robust_check.js joints OUT.glb NAME...
@@ -57,6 +60,15 @@ if (cmd === 'weights') {
   const mean = 100 * sum / a.length / 2;
   console.log('mean weight difference ' + mean.toFixed(4) + '%');
   process.exit(mean < Number(rest[1]) ? 0 : 1);
+} else if (cmd === 'same-weights') {
+  const a = load(file), b = load(rest[0]);
+  if (a.length !== b.length) { console.log('vertex counts differ: ' + a.length + ' ' + b.length); process.exit(1); }
+  let max = 0;
+  for (let v = 0; v < a.length; ++v)
+    for (const k of new Set([...Object.keys(a[v]), ...Object.keys(b[v])]))
+      max = Math.max(max, Math.abs((a[v][k] || 0) - (b[v][k] || 0)));
+  console.log('largest weight difference ' + max.toExponential(2) + ' over ' + a.length + ' vertices');
+  process.exit(max <= Number(rest[1]) ? 0 : 1);
 } else if (cmd === 'bound') {
   const [, d] = glbDoc(file);
   const node = (name) => d.nodes.findIndex((n) => n.name === name && n.mesh !== undefined);
@@ -84,6 +96,6 @@ if (cmd === 'weights') {
   }
   if (bad) { console.error(bad + ' vertices'); process.exit(1); }
 } else {
-  console.error('usage: robust_check.js weights|bound|joints|kept-weight ...');
+  console.error('usage: robust_check.js weights|same-weights|bound|joints|kept-weight ...');
   process.exit(2);
 }

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # End-to-end robustness tests of `maskle fit` (docs/robustness.md): real-world glTF
 # variety made here from the bundled example face (external .bin + image, data URIs, centimetres,
-# millimetres with a rotation, an eyeball mesh, a body skin), bad input (one line naming the file
+# millimetres with a rotation, an eyeball mesh, a body skin, re-rigging), bad input (one line naming the file
 # and the field, the documented exit code, no output; compressed input: codec_e2e.sh) and faults
 # (disk full, inputs never modified, byte-identical outputs). Usage: robust_e2e.sh MASKLE_BINARY PROJECT_ROOT
 set -uo pipefail
@@ -55,8 +55,35 @@ check kept-weight "$tmp/skinned_out.glb" 0 0.2 &&
 expect 0 "--parent-joint spine" "" -- fit -i "$tmp/skinned.glb" -m "$tmp/markers.json" -o "$tmp/spine_out.glb" --parent-joint spine
 expect 1 "--parent-joint unknown" "no joint named 'neck'" -- fit -i "$tmp/skinned.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --parent-joint neck
 expect 1 "--parent-joint on an unskinned face" "no skin" -- fit -i "$ex/face.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --parent-joint head
+# Re-rigging: a face maskle rigged before gets the new rig in place of the old one, with the weights
+# of fitting the unrigged face, to the float.
+maskle_joints="rest upper_lip lower_lip mouth_corner_L mouth_corner_R brow_L brow_R jaw"
+expect 0 "a rigged output rigged again" "the Maskle's joints 'rest', 'upper_lip', 'lower_lip', 'mouth_corner_L', 'mouth_corner_R', 'brow_L', 'brow_R', 'jaw' (a face rigged before?): replaced" -- fit -i "$tmp/ref.glb" -m "$tmp/markers.json" -o "$tmp/refit.glb"
+check joints "$tmp/refit.glb" $maskle_joints && pass "re-rigged: the Maskle's joints once" || fail "re-rigged skin joints"
+check same-weights "$tmp/ref.glb" "$tmp/refit.glb" 0 >"$tmp/cmp" 2>&1 &&
+  pass "re-rigged: the weights of the first fit ($(cat "$tmp/cmp"))" || fail "re-rigged weights: $(cat "$tmp/cmp")"
+"$bin" compare --gold "$tmp/ref.glb" --result "$tmp/refit.glb" --json >"$tmp/cmp" 2>&1 &&
+  node -e 'const r = JSON.parse(require("fs").readFileSync(process.argv[1])); process.exit(r.case_mean === 0 && r.max_abs_diff === 0 ? 0 : 1)' "$tmp/cmp" &&
+  pass "maskle compare: re-rigged vs first fit, case mean 0 %, max_abs_diff 0" || fail "compare re-rigged: $(head -c 300 "$tmp/cmp")"
+expect 0 "a rigged output with bound meshes rigged again" "replaced" -- fit -i "$tmp/bind_out.glb" -m "$tmp/markers.json" -o "$tmp/rebind_out.glb" --bind eye_L=brow_L --bind teeth=jaw --bind tongue=jaw
+check bound "$tmp/rebind_out.glb" eye_L=brow_L teeth=jaw tongue=jaw && check same-weights "$tmp/bind_out.glb" "$tmp/rebind_out.glb" 0 >/dev/null &&
+  pass "re-rigged with --bind: same weights, meshes bound to the new joints" || fail "re-rigged with --bind"
+expect 2 "--existing-joints error" "ref.glb: nodes\[[0-9]*\]: the face's skin already has a joint named 'rest'" -- fit -i "$tmp/ref.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --existing-joints error
+[ -e "$tmp/x.glb" ] && fail "--existing-joints error wrote an output" || pass "--existing-joints error: no output"
+# A body skin with its own jaw: replaced, its weight returned to head; the same rig as the body without it.
+expect 0 "a body skin with its own jaw" "the Maskle's joints 'jaw' (a face rigged before?): replaced, their weights returned to 'head'" -- fit -i "$tmp/skinned_jaw.glb" -m "$tmp/markers.json" -o "$tmp/skinned_jaw_out.glb"
+check joints "$tmp/skinned_jaw_out.glb" spine head upper_lip lower_lip mouth_corner_L mouth_corner_R brow_L brow_R jaw &&
+  check same-weights "$tmp/skinned_out.glb" "$tmp/skinned_jaw_out.glb" 0 >"$tmp/cmp" 2>&1 &&
+  pass "body jaw replaced: the rig of the body without it ($(cat "$tmp/cmp"))" || fail "body jaw: $(cat "$tmp/cmp")"
+# The merged body rig rigged again: the carve of head is undone up to the float rounding of its split.
+expect 0 "a merged body rig rigged again" "returned to 'head'" -- fit -i "$tmp/skinned_out.glb" -m "$tmp/markers.json" -o "$tmp/skinned_refit.glb"
+check joints "$tmp/skinned_refit.glb" spine head upper_lip lower_lip mouth_corner_L mouth_corner_R brow_L brow_R jaw &&
+  check same-weights "$tmp/skinned_out.glb" "$tmp/skinned_refit.glb" 1e-6 >"$tmp/cmp" 2>&1 &&
+  pass "merged body re-rigged: same joints, weights within 1e-6 ($(cat "$tmp/cmp"))" || fail "merged body re-rigged: $(cat "$tmp/cmp")"
+expect 1 "--parent-joint naming a Maskle joint" "'jaw' is one of the Maskle's joints" -- fit -i "$tmp/skinned.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --parent-joint jaw
 if validate "$tmp/external_out.gltf" "$tmp/datauri_out.glb" "$tmp/cm_out.glb" "$tmp/mm_out.glb" "$tmp/eye_out.glb" "$tmp/bind_out.glb" \
-  "$tmp/skinned_out.glb" "$tmp/spine_out.glb" >"$tmp/val" 2>&1; then pass "validator: 0 errors 0 warnings on every output"; else fail "validator: $(cat "$tmp/val")"; fi
+  "$tmp/skinned_out.glb" "$tmp/spine_out.glb" "$tmp/refit.glb" "$tmp/rebind_out.glb" "$tmp/skinned_jaw_out.glb" \
+  "$tmp/skinned_refit.glb" >"$tmp/val" 2>&1; then pass "validator: 0 errors 0 warnings on every output"; else fail "validator: $(cat "$tmp/val")"; fi
 
 # --- bad input ----------------------------------------------------------------------------------
 expect 2 "Draco extension over plain data" "KHR_draco_mesh_compression: corrupt Draco data" -- fit -i "$tmp/draco.glb" -m "$tmp/markers.json" -o "$tmp/x.glb"
