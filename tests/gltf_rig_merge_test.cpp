@@ -211,8 +211,9 @@ TEST(GltfIo, BindMeshRigidlyToAJoint) {
 
 // Names of the nodes of a written GLB.
 std::vector<std::string> node_names(const std::string& path) {
+  const Glb glb = read_glb(path);
   std::vector<std::string> names;
-  for (const json& n : read_glb(path).doc["nodes"]) names.push_back(n.value("name", ""));
+  for (const json& n : glb.doc["nodes"]) names.push_back(n.value("name", ""));
   return names;
 }
 
@@ -264,6 +265,8 @@ TEST(GltfIo, RiggedOutputRiggedAgainGivesTheSameRig) {
   EXPECT_EQ(b.weights, a.weights) << "same weights, to the float";
   EXPECT_EQ(b.joint_positions, a.joint_positions) << "same joint positions";
   EXPECT_EQ(node_names(twice), node_names(once)) << "no node left over from the first rig";
+  EXPECT_EQ(node_names(once), (std::vector<std::string>{"face", "eye", "rest", "joint1", "joint2"}))
+      << "the nodes of the first output";
   const FaceScene eye_once = load_face(once, {"eye"}), eye_twice = load_face(twice, {"eye"});
   for (size_t i = 0; i < 4; ++i)
     EXPECT_LT(glm::length(eye_twice.mesh.positions[i] - eye_once.mesh.positions[i]), 1e-6f)
@@ -340,7 +343,7 @@ TEST(GltfIo, BodyJointNamedLikeTheMasklesIsReplaced) {
   EXPECT_VALID(out);
 
   // The merged output rigged again: the merged facial joints are replaced, their weight returns
-  // to head; the carve is undone up to float rounding of the split.
+  // to head (the split's float pieces sum back to head's weight), then the same merge.
   FaceScene again = load_face(out);
   EXPECT_EQ(replace_existing_joints(again, rig.joint_names), (std::vector<std::string>{"jaw", "lip"}))
       << "the facial joints of the first merge";
@@ -348,7 +351,7 @@ TEST(GltfIo, BodyJointNamedLikeTheMasklesIsReplaced) {
   EXPECT_EQ(write_rigged_face(again, rig, out2, RigWriteOptions{}).parent_joint, "head") << "under head again";
   SkinnedMesh c = load_skinned(out2, 4);
   ASSERT_EQ(c.joint_names, a.joint_names) << "no duplicate names";
-  for (size_t i = 0; i < a.weights.size(); ++i) EXPECT_NEAR(c.weights[i], a.weights[i], 1e-6f) << "weight " << i;
+  EXPECT_EQ(c.weights, a.weights) << "the weights of the first merge, to the float";
   EXPECT_VALID(out2);
 
   // A parent joint named like a Maskle joint is refused.

@@ -239,6 +239,26 @@ std::vector<int> add_rig(Model& m, int scene_hint, const FaceScene& face, const 
   return m.skins[size_t(skin)].joints;
 }
 
+// Makes the pieces P's weight is split into (P's share and the facial weights, as floats) add up,
+// in double, to a sum that rounds to the float w again, so that re-rigging
+// (replace_existing_joints sums them back) returns exactly w to P. The float rounding of each
+// piece can leave the sum a few ulps off; the lightest piece, the one with the finest float
+// spacing, then takes the remainder (it changes by at most about half an ulp of w).
+void restore_sum(std::vector<std::pair<double, size_t>>& pieces, float w) {
+  if (pieces.empty()) return;
+  double sum = 0.0;
+  for (const auto& p : pieces) sum += p.first;
+  if (float(sum) == w) return;
+  size_t r = 0;
+  for (size_t k = 1; k < pieces.size(); ++k)
+    if (pieces[k].first <= pieces[r].first) r = k;
+  const double others = sum - pieces[r].first;
+  float x = float(double(w) - others);
+  for (int step = 0; step < 4 && float(double(x) + others) != w; ++step)
+    x = std::nextafter(x, float(double(x) + others) < w ? 2.0f : -1.0f);
+  if (x >= 0.0f && float(double(x) + others) == w) pieces[r].first = double(x);
+}
+
 // Number of JOINTS_n/WEIGHTS_n sets of a primitive.
 int influence_sets(const tinygltf::Primitive& p) {
   int n = 0;
@@ -252,7 +272,8 @@ int influence_sets(const tinygltf::Primitive& p) {
 // its weight, so the body deforms exactly as before. A vertex keeps at most 4 influences per
 // JOINTS/WEIGHTS set the primitive had; when the facial joints do not fit in the free slots, the
 // lightest facial influences are dropped and their weight returns to P (the body's influences
-// are never dropped). New joints are translation-only children, their inverse bind matrices
+// are never dropped). P's pieces sum back to w_P (restore_sum), so that re-rigging the output
+// returns P its weight exactly. New joints are translation-only children, their inverse bind matrices
 // inverse(world(j)) * world(P) * IBM(P), so that they bind the mesh exactly as P does.
 // Returns the node of every rig joint (rig joint 0, the root, is P).
 std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, const RigWriteOptions& options,
@@ -373,7 +394,9 @@ std::vector<int> merge_rig(Model& m, const FaceScene& face, const FaceRig& rig, 
       std::vector<std::pair<double, size_t>> row = body;
       if (wp > 0.0) {
         const double share = wp - facial_sum;
-        if (share > 0.0 || facial.empty()) row.push_back({share, size_t(parent)});
+        if ((parent_needed && share > 0.0) || facial.empty())
+          facial.insert(facial.begin(), {double(float(share)), size_t(parent)});
+        restore_sum(facial, float(wp));
       }
       row.insert(row.end(), facial.begin(), facial.end());
       std::stable_sort(row.begin(), row.end(), [](auto& x, auto& y) { return x.first > y.first; });

@@ -75,11 +75,11 @@ expect 0 "a body skin with its own jaw" "the Maskle's joints 'jaw' (a face rigge
 check joints "$tmp/skinned_jaw_out.glb" spine head upper_lip lower_lip mouth_corner_L mouth_corner_R brow_L brow_R jaw &&
   check same-weights "$tmp/skinned_out.glb" "$tmp/skinned_jaw_out.glb" 0 >"$tmp/cmp" 2>&1 &&
   pass "body jaw replaced: the rig of the body without it ($(cat "$tmp/cmp"))" || fail "body jaw: $(cat "$tmp/cmp")"
-# The merged body rig rigged again: the carve of head is undone up to the float rounding of its split.
+# The merged body rig rigged again: head gets its weight back (the split's pieces sum back to it).
 expect 0 "a merged body rig rigged again" "returned to 'head'" -- fit -i "$tmp/skinned_out.glb" -m "$tmp/markers.json" -o "$tmp/skinned_refit.glb"
 check joints "$tmp/skinned_refit.glb" spine head upper_lip lower_lip mouth_corner_L mouth_corner_R brow_L brow_R jaw &&
-  check same-weights "$tmp/skinned_out.glb" "$tmp/skinned_refit.glb" 1e-6 >"$tmp/cmp" 2>&1 &&
-  pass "merged body re-rigged: same joints, weights within 1e-6 ($(cat "$tmp/cmp"))" || fail "merged body re-rigged: $(cat "$tmp/cmp")"
+  check same-weights "$tmp/skinned_out.glb" "$tmp/skinned_refit.glb" 0 >"$tmp/cmp" 2>&1 &&
+  pass "merged body re-rigged: same joints, the first merge's weights ($(cat "$tmp/cmp"))" || fail "merged body re-rigged: $(cat "$tmp/cmp")"
 expect 1 "--parent-joint naming a Maskle joint" "'jaw' is one of the Maskle's joints" -- fit -i "$tmp/skinned.glb" -m "$tmp/markers.json" -o "$tmp/x.glb" --parent-joint jaw
 if validate "$tmp/external_out.gltf" "$tmp/datauri_out.glb" "$tmp/cm_out.glb" "$tmp/mm_out.glb" "$tmp/eye_out.glb" "$tmp/bind_out.glb" \
   "$tmp/skinned_out.glb" "$tmp/spine_out.glb" "$tmp/refit.glb" "$tmp/rebind_out.glb" "$tmp/skinned_jaw_out.glb" \
