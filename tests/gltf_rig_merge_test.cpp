@@ -5,6 +5,7 @@
 // named like the rig's replaced (re-rigging).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <utility>
@@ -360,6 +361,34 @@ TEST(GltfIo, BodyJointNamedLikeTheMasklesIsReplaced) {
   Error e = error_of([&] { check_rig_write_options(plain, rig.joint_names, o); }, "--parent-joint jaw");
   EXPECT_EQ(e.code(), ExitCode::usage) << e.what();
   EXPECT_EQ(e.field(), "--parent-joint") << e.what();
+}
+
+TEST(GltfIo, AnimatedJointNamedLikeTheMasklesLeavesOnlyTheSkin) {
+  Gltf g = body_with_teeth(true);
+  const std::vector<float> times = {0.0f, 1.0f}, moves = {0, -0.25f, 0, 0, -0.3f, 0};
+  const int in = g.accessor(bytes_of(times), kFloat, "SCALAR", 2, {{"min", {0.0}}, {"max", {1.0}}});
+  const int out = g.accessor(bytes_of(moves), kFloat, "VEC3", 2);
+  json channel = {{"sampler", 0}, {"target", {{"node", 5}, {"path", "translation"}}}};
+  json sampler = {{"input", in}, {"output", out}};
+  g.doc["animations"] = json::array({{{"samplers", json::array({sampler})}, {"channels", json::array({channel})}}});
+  const std::string path = tmp_path("jaw_animated.glb");
+  g.write_glb(path);
+  FaceScene f = load_face(path);
+  const FaceRig rig = facial_rig(f);
+  EXPECT_EQ(replace_existing_joints(f, rig.joint_names), std::vector<std::string>{"jaw"}) << "jaw is replaced";
+  EXPECT_EQ(f.skin_joint_names, (std::vector<std::string>{"spine", "head", "arm_l", "teeth"})) << "jaw left the skin";
+  EXPECT_NE(f.warnings.back().find("stay in the node tree"), std::string::npos) << f.warnings.back();
+  const std::string o = tmp_path("jaw_animated_out.glb");
+  write_rigged_face(f, rig, o, RigWriteOptions{});
+  Glb glb = read_glb(o);
+  const int target = glb.doc["animations"][0]["channels"][0]["target"]["node"];
+  EXPECT_EQ(glb.doc["nodes"][target]["name"], "jaw") << "the animation still drives the old jaw node";
+  SkinnedMesh s = load_skinned(o, 4);
+  EXPECT_EQ(std::count(s.joint_names.begin(), s.joint_names.end(), "jaw"), 1) << "one jaw in the skin";
+  EXPECT_EQ(s.joint_parents[3], -1) << "teeth stays under the old jaw node, which is no joint of the skin now";
+  EXPECT_EQ(s.joint_positions[3], glm::vec3(0, 0.25f, 0.125f)) << "teeth stays where it was";
+  EXPECT_EQ(s.joint_parents[4], 1) << "the new jaw under head";
+  EXPECT_VALID(o);
 }
 
 TEST(GltfIo, ReplacedRootWithoutAnHeirIsAnInputError) {
