@@ -28,6 +28,18 @@ const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
 if (r.n_vertices !== 4491) { console.error("vertex count " + r.n_vertices); process.exit(1); }
 if (r.missing_joints.length) { console.error("missing " + r.missing_joints); process.exit(1); }
 if (!(r.case_mean < 1.0)) { console.error("case_mean " + r.case_mean); process.exit(1); }' "$tmp/score.json" && pass "caricature scored under 1% with all seven joints" || fail "score $(cat "$tmp/score.json")"
+# Re-rigging (docs/robustness.md): a rigged output fitted again, .gltf and the paper method too,
+# gets the old rig replaced and the first fit's weights back, to the float.
+expect 0 "re-rig the .gltf output" "replaced" -- "$bin" fit -i "$tmp/car.gltf" -m "$car/markers.json" -o "$tmp/car_again.glb"
+expect 0 "re-rig the paper output" "replaced" -- "$bin" fit -i "$tmp/paper.glb" -m "$car/markers.json" --maskle "$root/maskles/paper.glb" --method paper -o "$tmp/paper_again.glb"
+for pair in "car.gltf car_again.glb" "paper.glb paper_again.glb"; do
+  read -r first again <<<"$pair"
+  "$bin" compare --gold "$tmp/$first" --result "$tmp/$again" --json >"$tmp/again.json" 2>"$tmp/err" &&
+    node -e 'const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
+process.exit(r.case_mean === 0 && r.max_abs_diff === 0 && r.missing_joints.length === 0 ? 0 : 1)' "$tmp/again.json" &&
+    pass "$again: the weights of $first (compare: case mean 0, max_abs_diff 0)" || fail "$again vs $first: $(head -c 300 "$tmp/again.json") $(cat "$tmp/err")"
+done
+if validate "$tmp/car_again.glb" "$tmp/paper_again.glb" >"$tmp/val" 2>&1; then pass "validator: the re-rigged outputs, 0 errors 0 warnings"; else fail "validator: $(cat "$tmp/val")"; fi
 expect 5 "compare --max-mean gate" "exceeds --max-mean" -- "$bin" compare --gold "$car/gold.glb" --result "$tmp/paper.glb" --max-mean 0.01
 
 # --- bake: a Maskle from the example's gold rig, fitted back onto the same face, scored against that gold
