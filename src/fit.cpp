@@ -96,6 +96,7 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
   // The similarity part of the placement does not depend on the face's triangles: it is computed
   // once, sizes the face tree's region, and is then moved in front when the method asks for it.
   Placement at_face = place_on_face(maskle, points);
+  check_face_likeness(face_likeness(points, at_face), options.placement.face_check, face_file);
 
   // The face's tree (collision of the paper's shrinking, stepping back a placement in front, the
   // closest-point rounds of registration) is built once for the run, region first: the triangles

@@ -10,7 +10,11 @@
 // direction until no triangle touches the face.
 #include "maskle/placement.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
+#include <string>
 
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
@@ -88,6 +92,47 @@ Placement place_on_face(const Maskle& maskle, const MarkerPoints& face_markers) 
   }
   pl.landmark_rms = float(std::sqrt(rms / marker_count) / ff.size);
   return pl;
+}
+
+FaceLikeness face_likeness(const MarkerPoints& p, const Placement& placement) {
+  const FaceFrame f = face_frame(p);
+  FaceLikeness m;
+  m.landmark_rms = placement.landmark_rms;
+  float eyes_low = std::numeric_limits<float>::infinity(), mouth_high = -eyes_low;
+  for (int k = 0; k < marker_count; ++k) {
+    const float y = glm::dot(p[k] - f.origin, f.y) / f.size;
+    if (k >= eye_left_inner)
+      eyes_low = std::min(eyes_low, y);
+    else
+      mouth_high = std::max(mouth_high, y);
+  }
+  m.eye_height = eyes_low - mouth_high;
+  const glm::vec3 left_eye = 0.5f * (p[eye_left_inner] + p[eye_left_outer]);
+  const glm::vec3 right_eye = 0.5f * (p[eye_right_inner] + p[eye_right_outer]);
+  m.mouth_eye_ratio = glm::length(p[mouth_corner_left] - p[mouth_corner_right]) / glm::length(left_eye - right_eye);
+  return m;
+}
+
+void check_face_likeness(const FaceLikeness& m, const FaceCheckOptions& o, const std::string& file) {
+  if (!o.enabled) return;
+  auto refuse = [&](const std::string& what) {
+    throw Error(ExitCode::fit, file, "markers",
+                "the markers do not describe a face: " + what + " (docs/algorithms/placement.md; --force fits anyway)");
+  };
+  auto num = [](float v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.3g", double(v));
+    return std::string(b);
+  };
+  if (!(m.landmark_rms <= o.max_landmark_rms))
+    refuse("the ten-marker similarity fit's residual is " + num(m.landmark_rms) + " face sizes, above the bound " +
+           num(o.max_landmark_rms));
+  if (!(m.eye_height >= o.min_eye_height))
+    refuse("the eye markers are " + num(m.eye_height) + " face sizes above the mouth markers, below the bound " +
+           num(o.min_eye_height));
+  if (!(m.mouth_eye_ratio >= o.min_mouth_eye_ratio && m.mouth_eye_ratio <= o.max_mouth_eye_ratio))
+    refuse("the mouth width is " + num(m.mouth_eye_ratio) + " times the distance of the eyes, outside the bounds " +
+           num(o.min_mouth_eye_ratio) + " .. " + num(o.max_mouth_eye_ratio));
 }
 
 void move_in_front(Placement& pl, const Maskle& maskle, const TriangleTree& face, const PlacementOptions& options) {

@@ -102,6 +102,7 @@ struct BatchOptions {
   double max_mean = -1.0;  // < 0: no gate
   Method method = Method::maskle;
   std::string method_name = "maskle";
+  bool force = false;  // fit --force: no face-likeness check of the markers (FaceCheckOptions)
   // Maskle for entries without one; called at most once, only when some entry needs it (may throw).
   std::function<std::string()> default_maskle;
   // Called after each character finishes (serialised; from a worker thread): the item, how many are

@@ -92,8 +92,9 @@ struct FitResult {
 
 // Runs the pipeline on the face mesh `face` (world-space positions and triangles; its normals are
 // not used, the welded mesh's are computed) with markers (indices into face.positions);
-// `face_file` names the face in errors. Throws Error(fit) when the Maskle cannot be fitted
-// (degenerate placement, nothing weighted).
+// `face_file` names the face in errors. Throws Error(input) for degenerate or swapped markers,
+// Error(fit) when the markers do not describe a face (options.placement.face_check) or the Maskle
+// cannot be fitted (degenerate placement, nothing weighted).
 FitResult fit_face(const TriMesh& face, const std::string& face_file, const MarkerIndices& markers,
                    const Maskle& maskle, const FitOptions& options, const Progress& progress = {});
 

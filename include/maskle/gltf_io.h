@@ -27,8 +27,11 @@ struct FaceScene {
   std::string path;
   TriMesh mesh;                    // world space; normals from the file or computed (see below)
   bool normals_from_file = false;  // false: computed as area-weighted smooth normals
-  int node = -1;                   // glTF node index of the face
-  int mesh_index = -1;             // glTF mesh index of the face
+  // The file's normals that were zero, not of unit length or not finite, recomputed (area-weighted)
+  // in the document before reading: the output carries the recomputed ones (see load_face).
+  uint32_t normals_recomputed = 0;
+  int node = -1;        // glTF node index of the face
+  int mesh_index = -1;  // glTF mesh index of the face
   std::string mesh_name;
   glm::mat4 world{1.0f};                           // world matrix of the face node
   std::vector<uint32_t> primitive_vertex_offsets;  // #primitives + 1, into mesh.positions
@@ -43,8 +46,12 @@ struct FaceScene {
 };
 
 // Loads a .glb or .gltf face. Throws Error(input, path, field) for a missing or unreadable file,
-// a file that is not glTF, no triangle mesh (or no mesh named mesh_name), bad accessors,
-// non-finite positions.
+// a file that is not glTF 2.0, no triangle mesh (or no mesh named mesh_name), bad accessors,
+// non-finite positions. The file's own repairable problems are repaired in the document, with a
+// warning each: unusable NORMAL values of any mesh are recomputed from their triangles, and
+// accessors' min/max are rewritten from their data; problems without a repair (a normal with no
+// triangle to recompute it from, a material needing tangents the primitive lacks, a non-finite
+// value under declared bounds) are an input error.
 FaceScene load_face(const std::string& path, const FaceLoadOptions& options = {});
 // The same from the bytes of a .glb or .gltf held in memory; `name` names it in errors. URIs
 // other than data URIs (external .bin, images) are an input error: nothing is read from disk.

@@ -227,7 +227,8 @@ BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options) {
   // Workers take the items in manifest order; each item is written only by its worker. The inner
   // parallelism is limited so that jobs x inner threads does not exceed the cores.
   std::shared_ptr<void> limit = jobs > 1 ? limit_threads(std::max(1, cores / jobs)) : nullptr;
-  const FitOptions fit_options = fit_options_for(options.method);
+  FitOptions fit_options = fit_options_for(options.method);
+  fit_options.placement.face_check.enabled = !options.force;
   std::atomic<size_t> next{0};
   std::mutex report_mutex;
   size_t done = 0, failed = 0;

@@ -25,6 +25,7 @@ struct BatchArgs {
   int jobs = 0;
   double max_mean = -1.0;
   bool skip_existing = false;
+  bool force = false;
   bool quiet = false;
 };
 
@@ -92,7 +93,7 @@ int run_merge(const BatchArgs& a) {
     throw Error(ExitCode::usage, "", "--merge-summaries", "takes summaries, not a manifest ('" + a.manifest + "')");
   if (a.summary.empty()) throw Error(ExitCode::usage, "", "--summary", "--merge-summaries needs --summary OUT.json");
   if (a.shard != "1/1" || a.jobs != 0 || a.skip_existing || a.max_mean >= 0.0 || !a.maskle.empty() ||
-      a.method != "maskle")
+      a.method != "maskle" || a.force)
     throw Error(ExitCode::usage, "", "--merge-summaries",
                 "only takes --summary (the shards' --shard, -j, --skip-existing, --max-mean, --maskle and --method "
                 "are recorded in their summaries)");
@@ -115,6 +116,7 @@ int run_batch_command(const BatchArgs& a) {
   o.max_mean = a.max_mean;
   o.method = a.method == "paper" ? Method::paper : Method::maskle;
   o.method_name = a.method;
+  o.force = a.force;
   const std::string maskle = a.maskle;
   o.default_maskle = [maskle]() { return maskle.empty() ? default_maskle_path() : maskle; };
   const Manifest manifest = load_manifest(a.manifest);
@@ -182,6 +184,9 @@ Command add_batch(CLI::App& root) {
   c->add_flag("-q,--quiet", args->quiet, "No progress on stderr (the table is still printed)")->group("Output");
   c->add_option("--method", args->method, "maskle (default) or paper, for every character")
       ->check(CLI::IsMember({"maskle", "paper"}))
+      ->group("Algorithm");
+  c->add_flag("--force", args->force,
+              "Rig every character even when its markers do not describe a face (as fit --force)")
       ->group("Algorithm");
   c->add_option("--max-mean", args->max_mean, "Exit 5 when any character's facial mean against its gold exceeds PCT")
       ->check(CLI::Range(0.0, 100.0))

@@ -23,6 +23,7 @@ struct FitArgs {
   int reg_iterations = -1;
   float reg_stiffness = -1.0f, reg_decay = -1.0f, reg_normal = -2.0f, reg_feature = -1.0f;
   int reg_feature_rounds = -1;
+  bool force = false;
   bool verbose = false;
   bool quiet = false;
 };
@@ -78,6 +79,7 @@ int run_fit(const FitArgs& a) {
   if (a.reg_normal >= -1.0f) options.registration.min_normal_dot = a.reg_normal;
   if (a.reg_feature >= 0.0f) options.registration.normal_weight = a.reg_feature;
   if (a.reg_feature_rounds >= 0) options.registration.feature_rounds = a.reg_feature_rounds;
+  options.placement.face_check.enabled = !a.force;
   const std::string maskle_path = a.maskle.empty() ? default_maskle_path() : a.maskle;
 
   std::vector<StageReport> stages;
@@ -107,12 +109,13 @@ int run_fit(const FitArgs& a) {
     if (a.markers.empty()) print_marker_search(search);
     std::fprintf(stderr, "settings: %s\n", settings_line(settings).c_str());
   }
-  for (const std::string& w : face.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
-  for (const std::string& w : search.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
+  // Warnings are printed once the rigged face is written: a run that fails prints its one error line.
+  std::vector<std::string> warnings = face.warnings;
+  warnings.insert(warnings.end(), search.warnings.begin(), search.warnings.end());
 
   FitResult result = fit_face(face.mesh, face.path, markers, maskle, options, progress);
   stages.insert(stages.end(), result.stages.begin(), result.stages.end());
-  for (const std::string& w : result.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
+  warnings.insert(warnings.end(), result.warnings.begin(), result.warnings.end());
 
   RigWriteReport written;
   {
@@ -129,7 +132,8 @@ int run_fit(const FitArgs& a) {
     st.count("existing_skin_joints", double(face.skin_joint_names.size()));
     st.count("dropped_influences", double(written.dropped_influences));
   }
-  for (const std::string& w : written.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
+  warnings.insert(warnings.end(), written.warnings.begin(), written.warnings.end());
+  for (const std::string& w : warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
   result.warnings.insert(result.warnings.end(), written.warnings.begin(), written.warnings.end());
   const double total = seconds_since(t0);
   if (a.verbose) {
@@ -170,6 +174,9 @@ Command add_fit(CLI::App& root) {
       ->group("Input");
   c->add_option("--bind", args->bind,
                 "MESH=JOINT: bind a separate mesh (eyeball, teeth) rigidly to a joint; repeatable")
+      ->group("Input");
+  c->add_flag("--force", args->force,
+              "Rig even when the markers do not describe a face (exit 3 otherwise; docs/algorithms/placement.md)")
       ->group("Input");
   c->add_option("-o,--output", args->output, "Rigged face (.glb, or .gltf with a .bin beside it)")
       ->required()

@@ -43,6 +43,7 @@ void count_loaded(StageTimer& load, const FaceScene& face, const Maskle& maskle)
   load.count("vertices", double(face.mesh.positions.size()));
   load.count("triangles", double(face.mesh.triangles.size()));
   load.count("normals_from_file", face.normals_from_file ? 1.0 : 0.0);
+  load.count("normals_recomputed", double(face.normals_recomputed));
   load.count("maskle_vertices", double(maskle.vertex_count()));
   load.count("maskle_triangles", double(maskle.triangles.size()));
   load.count("joints", double(maskle.joint_count()));
@@ -71,6 +72,7 @@ nlohmann::ordered_json settings_json(const std::string& method, const std::strin
   s["shrink"] = {{"a", o.shrink.a}, {"b", o.shrink.b}, {"max_iterations", o.shrink.max_iterations}};
   s["registration_iterations"] = o.registration.iterations;
   s["smoothing"] = {{"iterations", o.smooth.iterations}, {"strength", o.smooth.strength}};
+  s["face_check"] = o.placement.face_check.enabled;  // false: --force
   s["threads"] = threads;
   return s;
 }

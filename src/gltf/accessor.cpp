@@ -2,6 +2,8 @@
 // normalization or sparse substitution, and checks that everything it reads lies inside its
 // bufferView, so a bad file gives an input error instead of reading out of bounds.
 #include <algorithm>
+#include <cmath>
+#include <map>
 #include <string>
 
 #include "maskle/error.h"
@@ -133,6 +135,65 @@ AccessorValues read_accessor(const Model& m, int index, std::initializer_list<in
     }
   }
   return out;
+}
+
+std::vector<int> rewrite_bounds(Model& m, const std::string& file) {
+  std::vector<bool> required(m.accessors.size(), false);
+  auto require = [&](const std::map<std::string, int>& attributes) {
+    const auto it = attributes.find("POSITION");
+    if (it != attributes.end() && it->second >= 0 && size_t(it->second) < required.size())
+      required[size_t(it->second)] = true;
+  };
+  for (const tinygltf::Mesh& mesh : m.meshes)
+    for (const tinygltf::Primitive& p : mesh.primitives) {
+      require(p.attributes);
+      for (const std::map<std::string, int>& t : p.targets) require(t);
+    }
+  std::vector<int> changed;
+  for (size_t i = 0; i < m.accessors.size(); ++i) {
+    tinygltf::Accessor& a = m.accessors[i];
+    if (!required[i] && a.minValues.empty() && a.maxValues.empty()) continue;
+    if (a.count == 0 || !valid_component_type(a.componentType)) continue;
+    // Matrices of 1- and 2-byte components have padded columns (3.6.2.4), which read_accessor
+    // does not skip; their bounds are left as declared.
+    const bool matrix = a.type == TINYGLTF_TYPE_MAT2 || a.type == TINYGLTF_TYPE_MAT3 || a.type == TINYGLTF_TYPE_MAT4;
+    if (matrix && tinygltf::GetComponentSizeInBytes(uint32_t(a.componentType)) < 4) continue;
+    // The bounds are of the stored values: `normalized` does not apply to them.
+    const bool normalized = a.normalized;
+    a.normalized = false;
+    AccessorValues v;
+    try {
+      v = read_accessor(m, int(i), {a.type}, file);
+    } catch (...) {
+      a.normalized = normalized;
+      throw;
+    }
+    a.normalized = normalized;
+    std::vector<double> lo(size_t(v.components)), hi(size_t(v.components));
+    for (int c = 0; c < v.components; ++c) lo[size_t(c)] = hi[size_t(c)] = v.at(0, c);
+    for (size_t e = 0; e < v.count; ++e)
+      for (int c = 0; c < v.components; ++c) {
+        const double x = v.at(e, c);
+        if (!std::isfinite(x))
+          throw input_error(file, indexed("accessors", i), "non-finite value at element " + std::to_string(e));
+        lo[size_t(c)] = std::min(lo[size_t(c)], x);
+        hi[size_t(c)] = std::max(hi[size_t(c)], x);
+      }
+    // Declared bounds of float components that round to the same float are the same bounds (the
+    // JSON's decimals need not be the float's shortest form): those are kept as written.
+    const bool floats = a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT;
+    auto same = [&](const std::vector<double>& declared, const std::vector<double>& actual) {
+      if (declared.size() != actual.size()) return false;
+      for (size_t c = 0; c < actual.size(); ++c)
+        if (floats ? float(declared[c]) != float(actual[c]) : declared[c] != actual[c]) return false;
+      return true;
+    };
+    if (same(a.minValues, lo) && same(a.maxValues, hi)) continue;
+    changed.push_back(int(i));
+    a.minValues = std::move(lo);
+    a.maxValues = std::move(hi);
+  }
+  return changed;
 }
 
 }  // namespace gltf

@@ -1,6 +1,8 @@
 // Mesh geometry: the triangle primitives of a mesh (lists, strips and fans) read through their
 // accessors and concatenated in primitive order into one TriMesh in world space, with the file's
-// normals where every one of them is usable and computed smooth normals otherwise.
+// normals where every one of them is usable and computed smooth normals otherwise; and the repair
+// of a file's unusable normals (zero, not of unit length, not finite) before anything reads them.
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -37,6 +39,78 @@ std::vector<glm::uvec3> assemble_triangles(const std::vector<uint32_t>& idx, int
 int position_accessor(const tinygltf::Primitive& p) {
   auto it = p.attributes.find("POSITION");
   return it == p.attributes.end() ? -1 : it->second;
+}
+
+std::vector<glm::uvec3> primitive_triangles(const Model& m, const tinygltf::Primitive& prim, size_t vertex_count,
+                                            const std::string& file, const std::string& field) {
+  std::vector<uint32_t> idx;
+  if (prim.indices >= 0) {
+    const AccessorValues iv = read_accessor(m, prim.indices, {TINYGLTF_TYPE_SCALAR}, file);
+    const int ct = m.accessors[size_t(prim.indices)].componentType;
+    if (ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+        ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
+      throw input_error(file, indexed("accessors", size_t(prim.indices)), "indices must be unsigned integers");
+    idx.reserve(iv.count);
+    for (double d : iv.values) {
+      if (d >= double(vertex_count))
+        throw input_error(file, indexed("accessors", size_t(prim.indices)),
+                          "index " + std::to_string(uint64_t(d)) + " out of range (" + field + " has " +
+                              std::to_string(vertex_count) + " vertices)");
+      idx.push_back(uint32_t(d));
+    }
+  } else {
+    for (size_t v = 0; v < vertex_count; ++v) idx.push_back(uint32_t(v));
+  }
+  return assemble_triangles(idx, prim.mode, file, field);
+}
+
+bool usable_normal(double x, double y, double z) {
+  const double length = std::sqrt(x * x + y * y + z * z);
+  return std::isfinite(length) && std::abs(length - 1.0) <= normal_length_tolerance;
+}
+
+NormalRepair repair_normals(Model& m, const std::string& file) {
+  NormalRepair r;
+  for (size_t mi = 0; mi < m.meshes.size(); ++mi) {
+    for (size_t pi = 0; pi < m.meshes[mi].primitives.size(); ++pi) {
+      const tinygltf::Primitive& prim = m.meshes[mi].primitives[pi];
+      const auto nit = prim.attributes.find("NORMAL");
+      if (nit == prim.attributes.end()) continue;
+      const std::string pfield = primitive_field(int(mi), int(pi));
+      const AccessorValues nor = read_accessor(m, nit->second, {TINYGLTF_TYPE_VEC3}, file);
+      std::vector<size_t> bad;
+      for (size_t v = 0; v < nor.count; ++v)
+        if (!usable_normal(nor.at(v, 0), nor.at(v, 1), nor.at(v, 2))) bad.push_back(v);
+      if (bad.empty()) continue;
+      const std::string nfield = pfield + ".attributes.NORMAL";
+      const int pos_index = position_accessor(prim);
+      if (!is_triangle_mode(prim.mode) || pos_index < 0)
+        throw input_error(file, nfield,
+                          "normal " + std::to_string(bad[0]) +
+                              " is zero, not of unit length or not finite, and a primitive without triangles gives "
+                              "none to recompute it from");
+      const AccessorValues pos = read_accessor(m, pos_index, {TINYGLTF_TYPE_VEC3}, file);
+      if (nor.count != pos.count) throw input_error(file, nfield, "NORMAL count differs from POSITION count");
+      std::vector<glm::vec3> p(pos.count), n(nor.count);
+      for (size_t v = 0; v < pos.count; ++v) p[v] = glm::vec3(pos.at(v, 0), pos.at(v, 1), pos.at(v, 2));
+      for (size_t v = 0; v < nor.count; ++v) n[v] = glm::vec3(nor.at(v, 0), nor.at(v, 1), nor.at(v, 2));
+      const std::vector<glm::vec3> computed = vertex_normals(p, primitive_triangles(m, prim, pos.count, file, pfield));
+      for (size_t v : bad) {
+        if (!(glm::length(computed[v]) > 0.5f))
+          throw input_error(file, nfield,
+                            "normal " + std::to_string(v) +
+                                " is zero, not of unit length or not finite, and no triangle of non-zero area gives "
+                                "that vertex a direction to recompute it from");
+        n[v] = computed[v];
+      }
+      // A new accessor: the old one may be shared, and may be quantised or sparse.
+      m.meshes[mi].primitives[pi].attributes["NORMAL"] = Appender{m}.vec3s(n);
+      r.recomputed += bad.size();
+      r.total += nor.count;
+      if (std::find(r.meshes.begin(), r.meshes.end(), int(mi)) == r.meshes.end()) r.meshes.push_back(int(mi));
+    }
+  }
+  return r;
 }
 
 namespace {
@@ -94,25 +168,7 @@ Geometry read_geometry(const Model& m, int mesh_index, const glm::dmat4& world, 
     } else {
       all_normals = false;
     }
-    std::vector<uint32_t> idx;
-    if (prim.indices >= 0) {
-      const AccessorValues iv = read_accessor(m, prim.indices, {TINYGLTF_TYPE_SCALAR}, file);
-      const int ct = m.accessors[size_t(prim.indices)].componentType;
-      if (ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
-          ct != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
-        throw input_error(file, indexed("accessors", size_t(prim.indices)), "indices must be unsigned integers");
-      idx.reserve(iv.count);
-      for (double d : iv.values) {
-        if (d >= double(pos.count))
-          throw input_error(file, indexed("accessors", size_t(prim.indices)),
-                            "index " + std::to_string(uint64_t(d)) + " out of range (" + pfield + " has " +
-                                std::to_string(pos.count) + " vertices)");
-        idx.push_back(uint32_t(d));
-      }
-    } else {
-      for (size_t v = 0; v < pos.count; ++v) idx.push_back(uint32_t(v));
-    }
-    for (const glm::uvec3& t : assemble_triangles(idx, prim.mode, file, pfield))
+    for (const glm::uvec3& t : primitive_triangles(m, prim, pos.count, file, pfield))
       g.mesh.triangles.push_back(t + glm::uvec3(base));
     g.offsets.push_back(uint32_t(g.mesh.positions.size()));
   }

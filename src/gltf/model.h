@@ -162,12 +162,35 @@ struct AccessorValues {
 double decode_component(const unsigned char* p, int type, bool normalized);
 bool valid_component_type(int t);
 AccessorValues read_accessor(const Model& m, int index, std::initializer_list<int> types, const std::string& file);
+// Sets every accessor's min/max that the file declares, and those POSITION requires (3.6.2.5,
+// 3.7.2.1), to the values of its data (the raw values, sparse substitution applied). Returns the
+// indices of the accessors whose declared bounds were missing or differed. Throws Error(input)
+// for a non-finite value in such an accessor (the bounds could not be written).
+std::vector<int> rewrite_bounds(Model& m, const std::string& file);
 
 // ---- geometry.cpp: mesh geometry ----------------------------------------------------------------
 
 std::vector<glm::uvec3> assemble_triangles(const std::vector<uint32_t>& idx, int mode, const std::string& file,
                                            const std::string& field);
 int position_accessor(const tinygltf::Primitive& p);
+// The triangles of a triangle primitive with `vertex_count` vertices (its indices, or 0..n-1),
+// indices checked against the count.
+std::vector<glm::uvec3> primitive_triangles(const Model& m, const tinygltf::Primitive& prim, size_t vertex_count,
+                                            const std::string& file, const std::string& field);
+
+// A NORMAL is usable when it is finite and its length is 1 within this tolerance (the
+// glTF-Validator accepts 0.00674: what is kept passes it).
+constexpr double normal_length_tolerance = 0.006;
+bool usable_normal(double x, double y, double z);
+struct NormalRepair {
+  size_t recomputed = 0, total = 0;  // normals replaced, of the NORMAL values of the primitives repaired
+  std::vector<int> meshes;           // meshes with a repaired primitive, in order
+};
+// Every NORMAL of every mesh primitive that is not usable is replaced by the area-weighted smooth
+// normal of its vertex over its primitive's triangles (local space, vertex_normals); a primitive
+// with such a normal gets a new FLOAT accessor (good values kept). Throws Error(input) when a bad
+// normal cannot be recomputed (no triangles, or no triangle of non-zero area at the vertex).
+NormalRepair repair_normals(Model& m, const std::string& file);
 size_t mesh_vertex_count(const Model& m, int mesh);
 
 // The concatenated triangle primitives of a mesh, in world space.
@@ -200,6 +223,7 @@ struct Appender {
   Model& m;
 
   int view(const void* data, size_t size, int target, size_t stride) {
+    if (m.buffers.empty()) m.buffers.emplace_back();
     std::vector<unsigned char>& buf = m.buffers[0].data;
     buf.resize((buf.size() + 3) / 4 * 4, 0);
     tinygltf::BufferView bv;

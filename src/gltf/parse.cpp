@@ -102,6 +102,31 @@ size_t json_depth(const char* p, size_t n) {
 }
 constexpr size_t kMaxJsonDepth = 256;
 
+// glTF 1.0 is a different format (objects keyed by id instead of arrays, shaders and techniques):
+// tinygltf reads it as an empty or broken 2.0 file. Its signs: asset.version "1.x" or the number
+// 1, or no usable asset but top-level objects where 2.0 has arrays.
+const char* const kVersion1 =
+    "glTF 1.0 is not supported: convert the file to glTF 2.0 first (e.g. npx gltf-pipeline -i IN -o OUT.gltf)";
+
+bool is_version_1(const std::string& version) { return version == "1" || version.rfind("1.", 0) == 0; }
+bool json_version_1(const json& version) {
+  if (version.is_number()) return version.get<double>() < 2.0;
+  return version.is_string() && is_version_1(version.get<std::string>());
+}
+
+bool looks_like_gltf_1(const std::string& text) {
+  const json doc = json::parse(text, nullptr, false);
+  if (!doc.is_object()) return false;
+  const auto asset = doc.find("asset");
+  if (asset != doc.end() && asset->is_object() && asset->contains("version"))
+    return json_version_1((*asset)["version"]);
+  for (const char* key : {"meshes", "nodes", "accessors", "buffers", "bufferViews", "scenes"}) {
+    const auto it = doc.find(key);
+    if (it != doc.end() && it->is_object()) return true;
+  }
+  return false;
+}
+
 // GLB container checks (chapter 4) with messages that say what is wrong: header, declared length
 // against the file size, chunk lengths, the JSON chunk first. Returns the JSON chunk's extent.
 std::pair<size_t, size_t> check_glb(const std::string& b, const std::string& file) {
@@ -109,6 +134,7 @@ std::pair<size_t, size_t> check_glb(const std::string& b, const std::string& fil
     throw input_error(file, "glb",
                       "truncated: " + std::to_string(b.size()) + " bytes, shorter than a GLB header and one chunk");
   const uint32_t version = read_u32(b, 4), length = read_u32(b, 8);
+  if (version == 1) throw input_error(file, "glb.version", std::string("is 1 (binary glTF 1.0); ") + kVersion1);
   if (version != 2) throw input_error(file, "glb.version", "is " + std::to_string(version) + ", expected 2");
   if (length > b.size())
     throw input_error(file, "glb.length",
@@ -180,7 +206,12 @@ Model parse_model(const std::string& bytes, const std::string& path, const std::
   } catch (const nlohmann::json::exception& e) {  // defensive: tinygltf catches its parser's own
     throw input_error(path, "", std::string("invalid glTF JSON: ") + e.what());
   }
-  if (!ok) throw input_error(path, "", "invalid glTF: " + first_line(err));
+  if (!ok) {
+    const bool glb = bytes.size() >= 4 && bytes.compare(0, 4, "glTF") == 0;
+    if (!glb && looks_like_gltf_1(bytes)) throw input_error(path, "asset.version", kVersion1);
+    throw input_error(path, "", "invalid glTF: " + first_line(err));
+  }
+  if (is_version_1(model.asset.version)) throw input_error(path, "asset.version", kVersion1);
   std::vector<std::string> names = decode_compressed(model, path, placeholders);  // before anything reads an accessor
   if (decoded) *decoded = std::move(names);
   check_structure(model, path);

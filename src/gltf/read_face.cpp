@@ -111,24 +111,89 @@ void warn_decoded(FaceScene& face, const std::vector<std::string>& decoded) {
                           "be picked on this file, not on an uncompressed original");
 }
 
+// A material needs a tangent space when it has a normal texture (core, or clearcoat's) or an
+// anisotropy texture (3.9.3; KHR_materials_clearcoat, KHR_materials_anisotropy). A primitive
+// without NORMAL and TANGENT under such a material is invalid unless the core normal texture lets
+// a client generate the tangents (the validator's MESH_PRIMITIVE_NO_TANGENT_SPACE error): maskle
+// does not make tangents, so such a file is refused.
+void check_tangent_space(const Model& m, const std::string& file) {
+  auto has_texture = [](const tinygltf::ExtensionMap& ext, const char* name, const char* key) {
+    const auto it = ext.find(name);
+    return it != ext.end() && it->second.IsObject() && it->second.Has(key);
+  };
+  for (size_t mi = 0; mi < m.meshes.size(); ++mi)
+    for (size_t pi = 0; pi < m.meshes[mi].primitives.size(); ++pi) {
+      const tinygltf::Primitive& p = m.meshes[mi].primitives[pi];
+      if (p.material < 0 || size_t(p.material) >= m.materials.size()) continue;
+      const tinygltf::Material& mat = m.materials[size_t(p.material)];
+      if (mat.normalTexture.index >= 0 || (p.attributes.count("NORMAL") && p.attributes.count("TANGENT"))) continue;
+      const char* ext = has_texture(mat.extensions, "KHR_materials_clearcoat", "clearcoatNormalTexture")
+                            ? "KHR_materials_clearcoat's clearcoatNormalTexture"
+                        : has_texture(mat.extensions, "KHR_materials_anisotropy", "anisotropyTexture")
+                            ? "KHR_materials_anisotropy's anisotropyTexture"
+                            : nullptr;
+      if (ext != nullptr)
+        throw input_error(file, primitive_field(int(mi), int(pi)),
+                          "its material '" + mat.name + "' needs a tangent space (" + ext +
+                              ") but the primitive has no NORMAL and TANGENT and the material no normalTexture: "
+                              "invalid glTF that maskle cannot repair; add tangents first (e.g. npx "
+                              "@gltf-transform/cli tangents IN OUT)");
+    }
+}
+
+// The file's own problems that have one right repair are repaired in the document, so that the
+// face is read and the output written from the repaired data: unusable normals are recomputed
+// and accessors' min/max rewritten from their data; what cannot be repaired is refused.
+void repair_document(Model& m, const std::string& path, std::vector<std::string>& warnings, uint32_t& recomputed) {
+  check_tangent_space(m, path);
+  const NormalRepair normals = repair_normals(m, path);
+  recomputed = uint32_t(normals.recomputed);
+  if (normals.recomputed > 0) {
+    std::vector<std::string> names;
+    for (int mi : normals.meshes) names.push_back(m.meshes[size_t(mi)].name);
+    warnings.push_back("NORMAL: " + std::to_string(normals.recomputed) + " of " + std::to_string(normals.total) +
+                       " normals were zero, not of unit length or not finite: recomputed from the triangles "
+                       "(area-weighted) in mesh " +
+                       quoted_list(names) + "; the output carries the recomputed normals");
+  }
+  const std::vector<int> bounds = rewrite_bounds(m, path);
+  if (!bounds.empty()) {
+    std::string list;
+    for (size_t k = 0; k < bounds.size() && k < 4; ++k)
+      list += (k ? ", " : "") + indexed("accessors", size_t(bounds[k]));
+    if (bounds.size() > 4) list += ", ...";
+    warnings.push_back(std::to_string(bounds.size()) +
+                       " accessors' min/max were missing or did not match their data (" + list +
+                       "): rewritten from the data");
+  }
+}
+
+FaceScene load_model_face(std::shared_ptr<FaceScene::Document> doc, const std::string& path,
+                          const FaceLoadOptions& options, const std::vector<std::string>& decoded) {
+  std::vector<std::string> repairs;
+  uint32_t recomputed = 0;
+  repair_document(doc->model, path, repairs, recomputed);
+  FaceScene face = face_of_model(std::move(doc), path, options);
+  face.normals_recomputed = recomputed;
+  warn_decoded(face, decoded);
+  face.warnings.insert(face.warnings.end(), repairs.begin(), repairs.end());
+  return face;
+}
+
 }  // namespace
 
 FaceScene load_face(const std::string& path, const FaceLoadOptions& options) {
   auto doc = std::make_shared<FaceScene::Document>();
   std::vector<std::string> decoded;
   doc->model = parse_model(read_file(path), path, directory_of(path), true, &decoded);
-  FaceScene face = face_of_model(std::move(doc), path, options);
-  warn_decoded(face, decoded);
-  return face;
+  return load_model_face(std::move(doc), path, options, decoded);
 }
 
 FaceScene load_face_from_memory(const std::string& bytes, const std::string& name, const FaceLoadOptions& options) {
   auto doc = std::make_shared<FaceScene::Document>();
   std::vector<std::string> decoded;
   doc->model = parse_model(bytes, name, "", false, &decoded);
-  FaceScene face = face_of_model(std::move(doc), name, options);
-  warn_decoded(face, decoded);
-  return face;
+  return load_model_face(std::move(doc), name, options, decoded);
 }
 
 }  // namespace maskle

@@ -53,6 +53,7 @@ def fit(
     smooth: Optional[int] = None,
     mesh: Optional[str] = None,
     node: Optional[str] = None,
+    force: bool = False,
 ) -> Rig: ...
 def fit_arrays(
     positions: npt.ArrayLike,
@@ -64,6 +65,7 @@ def fit_arrays(
     *,
     transfer: str = "rays",
     smooth: Optional[int] = None,
+    force: bool = False,
 ) -> Rig: ...
 def find_markers(
     face: PathLike,

@@ -166,7 +166,7 @@ json markers_dict(const MarkerIndices& markers) {
 
 py::object to_python(const json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
 
-FitOptions options_for(const std::string& method, const std::string& transfer, std::optional<int> smooth) {
+FitOptions options_for(const std::string& method, const std::string& transfer, std::optional<int> smooth, bool force) {
   if (method != "maskle" && method != "paper")
     throw Error(ExitCode::usage, "", "method", "'" + method + "' is not one of maskle, paper");
   if (transfer != "rays" && transfer != "envelope")
@@ -177,6 +177,7 @@ FitOptions options_for(const std::string& method, const std::string& transfer, s
   options.keep_dense_weights = false;  // the weights are read from the finished skin, as written
   options.transfer = transfer == "envelope" ? TransferKind::envelope : TransferKind::rays;
   if (smooth) options.smooth.iterations = *smooth;
+  options.placement.face_check.enabled = !force;
   return options;
 }
 
@@ -227,11 +228,12 @@ void finish_fit(Rig& rig, const std::string& file, const Maskle& maskle, bool se
 
 std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_arg_in, const py::object& maskle_arg_in,
                          const std::string& method, int threads, const std::string& transfer, std::optional<int> smooth,
-                         const std::optional<std::string>& mesh_name, const std::optional<std::string>& node_name) {
+                         const std::optional<std::string>& mesh_name, const std::optional<std::string>& node_name,
+                         bool force) {
   const std::string input = path_arg(face_arg, "face");
   const MarkersArg markers_in = markers_arg(markers_arg_in);
   const std::string maskle_path = maskle_arg(maskle_arg_in);
-  const FitOptions options = options_for(method, transfer, smooth);
+  const FitOptions options = options_for(method, transfer, smooth, force);
   check_threads(threads);
   if (mesh_name && node_name) throw Error(ExitCode::usage, "", "node", "give mesh or node, not both");
   auto rig = std::make_shared<Rig>();
@@ -324,10 +326,10 @@ TriMesh mesh_from_arrays(const py::object& positions_in, const py::object& trian
 std::shared_ptr<Rig> fit_arrays(const py::object& positions, const py::object& triangles,
                                 const py::object& markers_arg_in, const py::object& maskle_arg_in,
                                 const std::string& method, int threads, const std::string& transfer,
-                                std::optional<int> smooth) {
+                                std::optional<int> smooth, bool force) {
   const MarkersArg markers_in = markers_arg(markers_arg_in);
   const std::string maskle_path = maskle_arg(maskle_arg_in);
-  const FitOptions options = options_for(method, transfer, smooth);
+  const FitOptions options = options_for(method, transfer, smooth, force);
   check_threads(threads);
   auto rig = std::make_shared<Rig>();
   rig->mesh = mesh_from_arrays(positions, triangles);
@@ -506,7 +508,8 @@ PYBIND11_MODULE(maskle, m) {
       "fit", &fit, py::arg("face"), py::arg("markers") = py::none(), py::arg("maskle") = py::none(),
       py::arg("method") = "maskle", py::arg("threads") = 0, py::kw_only(), py::arg("transfer") = "rays",
       py::arg("smooth") = py::none(), py::arg("mesh") = py::none(), py::arg("node") = py::none(),
-      R"doc(fit(face, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, mesh=None, node=None) -> Rig
+      py::arg("force") = false,
+      R"doc(fit(face, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, mesh=None, node=None, force=False) -> Rig
 
 Rigs the face in a .glb/.gltf file, as `maskle fit -i face` does.
 
@@ -520,19 +523,21 @@ threads  worker threads, 0 = all cores (results do not depend on it). The limit 
          while the fit runs (TBB), so concurrent fits should pass the same value.
 transfer "rays" or "envelope", as --transfer; smooth: smoothing iterations, as --smooth.
 mesh, node  the face mesh or node by name, as --mesh/--node (default: the largest triangle mesh).
+force    rig even when the markers do not describe a face, as --force.
 
-Raises InputError (bad file, markers, arguments), FitError (the fit failed, or no face found).
+Raises InputError (bad file, markers, arguments), FitError (the fit failed, no face found, or
+markers that do not describe a face).
 The GIL is released while fitting: fits in a thread pool run in parallel.)doc");
 
   m.def(
       "fit_arrays", &fit_arrays, py::arg("positions"), py::arg("triangles"), py::arg("markers") = py::none(),
       py::arg("maskle") = py::none(), py::arg("method") = "maskle", py::arg("threads") = 0, py::kw_only(),
-      py::arg("transfer") = "rays", py::arg("smooth") = py::none(),
-      R"doc(fit_arrays(positions, triangles, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None) -> Rig
+      py::arg("transfer") = "rays", py::arg("smooth") = py::none(), py::arg("force") = false,
+      R"doc(fit_arrays(positions, triangles, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, force=False) -> Rig
 
 Rigs a face given as arrays: positions (V, 3) of a float dtype, world space; triangles (F, 3) of an
 integer dtype, counter-clockwise = front. The same fit as fit() on a file with these vertices
-(markers, maskle, method, threads, transfer, smooth as in fit()). The Rig has no glTF document:
+(markers, maskle, method, threads, transfer, smooth, force as in fit()). The Rig has no glTF document:
 save() raises OutputError; read joint_positions and weights instead.
 
 Raises InputError for wrong shapes or dtypes, non-finite positions, indices out of range, bad markers.)doc");
