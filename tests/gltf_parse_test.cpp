@@ -71,6 +71,22 @@ TEST(GltfIo, NotAGltfFile) {
   expect_input_error(tmp_path("does_not_exist.glb"), {}, "missing file");
 }
 
+TEST(GltfIo, Gltf1IsNamedAsSuch) {
+  // glTF 1.0: objects keyed by id; asset.version "1.0" (tinygltf reads an empty 2.0 file), the
+  // number 1 (tinygltf fails on the asset) or no asset at all; and a version 1 GLB.
+  const std::string meshes = "\"meshes\": {\"box\": {\"primitives\": []}}";
+  const std::string p = tmp_path("v1.gltf");
+  for (const std::string& text : {"{\"asset\": {\"version\": \"1.0\"}, " + meshes + "}",
+                                  "{\"asset\": {\"version\": 1}, " + meshes + "}", "{" + meshes + "}"}) {
+    write_file_atomic(p, text);
+    expect_input_error(p, {"glTF 1.0 is not supported", "glTF 2.0"}, text);
+  }
+  std::string b = quad_gltf().glb();
+  b[4] = 1;
+  write_file_atomic(tmp_path("v1.glb"), b);
+  expect_input_error(tmp_path("v1.glb"), {"glb.version", "glTF 1.0 is not supported"}, "GLB version 1");
+}
+
 TEST(GltfIo, AccessorPastTheEndOfItsBufferView) {
   Gltf g;
   g.mesh_node("face", {quad_primitive(g)});

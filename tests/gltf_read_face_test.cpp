@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
 #include "gltf_builder.h"
+#include "maskle/fit.h"
 
 namespace maskle::gltf_test {
 namespace {
@@ -135,7 +137,8 @@ TEST(GltfIo, WorldTransformOfNestedNode) {
 TEST(GltfIo, MatrixTransformAndNormalInverseTranspose) {
   Gltf g;
   // Non-uniform scale (x3) in a matrix: normals use the inverse transpose and are renormalised.
-  const std::vector<float> n = {1, 1, 0, 1, 1, 0, 1, 1, 0, 1, 1, 0};
+  const float h = std::sqrt(0.5f);
+  const std::vector<float> n = {h, h, 0, h, h, 0, h, h, 0, h, h, 0};
   json prim = {
       {"attributes", {{"POSITION", g.positions(kQuad)}, {"NORMAL", g.accessor(bytes_of(n), kFloat, "VEC3", 4)}}},
       {"indices", g.accessor(bytes_of(kQuadIndices), kUShort, "SCALAR", 6)}};
@@ -270,6 +273,137 @@ TEST(GltfIo, QuantizedUnnormalizedPositionsInMillimetres) {
   EXPECT_EQ(load_skinned(tmp_path("mm_rigged.glb")).mesh.positions, f.mesh.positions)
       << "written in metres, same positions";
   EXPECT_VALID(tmp_path("mm_rigged.glb"));
+}
+
+// ================================================================================================
+// load_face: unusable normals recomputed, min/max rewritten from the data
+// ================================================================================================
+
+// A wavy 5 x 4 grid (20 vertices, 24 triangles) and its area-weighted normals.
+struct Wavy {
+  std::vector<glm::vec3> positions, normals;
+  std::vector<glm::uvec3> triangles;
+  Wavy() {
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 5; ++x) positions.push_back({0.1f * x, 0.1f * y, 0.03f * std::sin(1.3f * x + 0.7f * y)});
+    for (uint32_t y = 0; y < 3; ++y)
+      for (uint32_t x = 0; x < 4; ++x) {
+        const uint32_t a = y * 5 + x;
+        triangles.push_back({a, a + 1, a + 6});
+        triangles.push_back({a, a + 6, a + 5});
+      }
+    normals = vertex_normals(positions, triangles);
+  }
+  // The grid as a .glb whose NORMAL accessor has `file_normals` and declares min/max [-1, 1]
+  // (stale: a grid's normals never reach -1 in z), as an editor that broke them would leave it.
+  std::string glb(const std::vector<glm::vec3>& file_normals, int extra_vertices = 0) const {
+    Gltf g;
+    std::vector<float> p, n;
+    for (const glm::vec3& q : positions) p.insert(p.end(), {q.x, q.y, q.z});
+    for (const glm::vec3& q : file_normals) n.insert(n.end(), {q.x, q.y, q.z});
+    for (int k = 0; k < extra_vertices; ++k) p.insert(p.end(), {0.5f, 0.5f, 0.5f});
+    std::vector<uint16_t> idx;
+    for (const glm::uvec3& t : triangles) idx.insert(idx.end(), {uint16_t(t.x), uint16_t(t.y), uint16_t(t.z)});
+    const json bounds = {{"min", {-1, -1, -1}}, {"max", {1, 1, 1}}};
+    g.mesh_node("face", {{{"attributes",
+                           {{"POSITION", g.positions(p)},
+                            {"NORMAL", g.accessor(bytes_of(n), kFloat, "VEC3", file_normals.size(), bounds)}}},
+                          {"indices", g.accessor(bytes_of(idx), 5123, "SCALAR", idx.size())}}});
+    return g.glb();
+  }
+};
+
+TEST(GltfIo, ZeroNanAndNonUnitNormalsAreRecomputed) {
+  const Wavy w;
+  std::vector<glm::vec3> broken = w.normals;
+  broken[0] = glm::vec3(0.0f);                       // zero
+  broken[7] = glm::vec3(std::nanf(""), 0.0f, 1.0f);  // not finite
+  broken[12] = 0.5f * w.normals[12];                 // not of unit length
+  broken[13] = 1.003f * w.normals[13];               // unit within the tolerance: kept
+  const std::string in = tmp_path("broken_normals.glb");
+  write_file_atomic(in, w.glb(broken));
+  const FaceScene f = load_face(in);
+  EXPECT_EQ(f.normals_recomputed, 3u) << "the zero, NaN and non-unit normals are recomputed, the near-unit one kept";
+  EXPECT_TRUE(f.normals_from_file) << "the other normals are the file's";
+  std::string warning;
+  for (const std::string& s : f.warnings)
+    if (s.rfind("NORMAL:", 0) == 0) warning = s;
+  EXPECT_NE(warning.find("3 of 20 normals"), std::string::npos) << "one warning names how many: " << warning;
+  for (size_t v : {size_t(0), size_t(7), size_t(12)})
+    EXPECT_LT(glm::length(f.mesh.normals[v] - w.normals[v]), 1e-6f) << "vertex " << v << ": the area-weighted normal";
+  EXPECT_LT(glm::length(f.mesh.normals[13] - w.normals[13]), 1e-6f) << "the near-unit normal, normalised";
+  for (const std::string& s : f.warnings)
+    EXPECT_EQ(s.find("min/max"), std::string::npos) << "the repaired accessor is new; the stale one is unused: " << s;
+
+  // The written face carries the repaired normals, unit length, and validates (the stale bounds
+  // of the replaced accessor are rewritten from its data).
+  const std::string out = tmp_path("broken_normals_rigged.glb");
+  write_rigged_face(f, test_rig(f, 2), out);
+  const Glb glb = read_glb(out);
+  const int normal = glb.doc["meshes"][0]["primitives"][0]["attributes"]["NORMAL"];
+  const json& a = glb.doc["accessors"][size_t(normal)];
+  ASSERT_EQ(a["componentType"], kFloat) << "FLOAT normals";
+  const json& view = glb.doc["bufferViews"][a["bufferView"].get<size_t>()];
+  for (size_t v = 0; v < 20; ++v) {
+    float n[3];
+    std::memcpy(n, glb.bin.data() + view.value("byteOffset", 0) + a.value("byteOffset", 0) + 12 * v, 12);
+    const float length = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    EXPECT_NEAR(length, v == 13 ? 1.003f : 1.0f, 1e-5f)
+        << "written normal " << v << ": unit, or the file's near-unit one";
+  }
+  EXPECT_VALID(out);
+}
+
+TEST(GltfIo, TheFitDoesNotUseTheFilesNormals) {
+  // The fit's rays go along the normals of the welded mesh, computed from its triangles: the
+  // same weights whatever the face's normals are, broken ones included.
+  const std::string dir = std::string(MASKLE_TEST_DATA) + "/examples/mh_neutral";
+  const FaceScene face = load_face(dir + "/face.glb");
+  const MarkerIndices markers = load_markers(dir + "/markers.json", uint32_t(face.mesh.positions.size()));
+  const Maskle maskle = load_maskle(std::string(MASKLE_TEST_DATA) + "/maskles/default.glb");
+  TriMesh broken = face.mesh;
+  for (size_t v = 0; v < broken.normals.size(); ++v)
+    broken.normals[v] = v % 3 == 0 ? glm::vec3(0.0f) : v % 3 == 1 ? glm::vec3(NAN) : -3.0f * broken.normals[v];
+  FitOptions o;
+  o.registration.iterations = 2;
+  const FitResult good = fit_face(face.mesh, "face.glb", markers, maskle, o);
+  const FitResult bad = fit_face(broken, "face.glb", markers, maskle, o);
+  EXPECT_EQ(good.dense_weights, bad.dense_weights) << "identical weights with zero, NaN and flipped normals";
+}
+
+TEST(GltfIo, NormalsThatCannotBeRecomputedAreRefused) {
+  const Wavy w;
+  // A vertex that no triangle uses, with a zero normal: nothing to recompute it from.
+  std::vector<glm::vec3> normals = w.normals;
+  normals.push_back(glm::vec3(0.0f));
+  const std::string isolated = tmp_path("isolated_zero_normal.glb");
+  write_file_atomic(isolated, w.glb(normals, 1));
+  const Error e = error_of([&] { load_face(isolated); }, "isolated vertex with a zero normal");
+  EXPECT_EQ(e.code(), ExitCode::input) << "an input error";
+  EXPECT_EQ(e.field(), "meshes[0].primitives[0].attributes.NORMAL") << "names the attribute";
+  EXPECT_NE(e.message().find("normal 20"), std::string::npos) << "names the vertex: " << e.message();
+}
+
+TEST(GltfIo, StaleAndMissingPositionBoundsAreRewritten) {
+  Gltf g = quad_gltf();
+  g.doc["accessors"][0]["min"] = {-5, -5, -5};  // stale
+  const std::string p = tmp_path("stale_bounds.glb");
+  g.write_glb(p);
+  const FaceScene f = load_face(p);
+  bool warned = false;
+  for (const std::string& s : f.warnings) warned |= s.find("accessors[0]") != std::string::npos;
+  EXPECT_TRUE(warned) << "a warning names the accessor whose bounds were rewritten";
+  const std::string out = tmp_path("stale_bounds_rigged.glb");
+  write_rigged_face(f, test_rig(f, 1), out);
+  EXPECT_EQ(read_glb(out).doc["accessors"][0]["min"], json({0, 0, 0})) << "min from the data";
+  EXPECT_VALID(out);
+  Gltf h = quad_gltf();
+  h.doc["accessors"][0].erase("min");
+  h.doc["accessors"][0].erase("max");
+  h.write_glb(p);
+  const FaceScene u = load_face(p);
+  write_rigged_face(u, test_rig(u, 1), out);
+  EXPECT_EQ(read_glb(out).doc["accessors"][0]["max"], json({1, 1, 0})) << "POSITION bounds added where missing";
 }
 
 }  // namespace

@@ -12,6 +12,8 @@ packages=(cmake g++ make pkg-config libtinygltf-dev libglm-dev libembree-dev lib
 packages+=(python3-dev pybind11-dev python3-pytest)
 # Blender (Debian's 3.4) runs the glTF import check of the clients e2e (tests/e2e/blender_check.py).
 packages+=(blender)
+# assimp's glTF test models (/usr/share/assimp/models/glTF, glTF2): the inputs of tests/e2e/wild_e2e.sh.
+packages+=(assimp-testmodels)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -64,6 +64,23 @@ std::vector<glm::uvec3> primitive_triangles(const Model& m, const tinygltf::Prim
   return assemble_triangles(idx, prim.mode, file, field);
 }
 
+// How many references the model has to accessor `index` (attributes, morph targets, indices,
+// skins, animation samplers).
+size_t accessor_uses(const Model& m, int index) {
+  size_t n = 0;
+  for (const tinygltf::Mesh& mesh : m.meshes)
+    for (const tinygltf::Primitive& p : mesh.primitives) {
+      n += size_t(p.indices == index);
+      for (const auto& kv : p.attributes) n += size_t(kv.second == index);
+      for (const auto& t : p.targets)
+        for (const auto& kv : t) n += size_t(kv.second == index);
+    }
+  for (const tinygltf::Skin& s : m.skins) n += size_t(s.inverseBindMatrices == index);
+  for (const tinygltf::Animation& a : m.animations)
+    for (const tinygltf::AnimationSampler& s : a.samplers) n += size_t(s.input == index) + size_t(s.output == index);
+  return n;
+}
+
 bool usable_normal(double x, double y, double z) {
   const double length = std::sqrt(x * x + y * y + z * z);
   return std::isfinite(length) && std::abs(length - 1.0) <= normal_length_tolerance;
@@ -103,8 +120,17 @@ NormalRepair repair_normals(Model& m, const std::string& file) {
                                 "that vertex a direction to recompute it from");
         n[v] = computed[v];
       }
-      // A new accessor: the old one may be shared, and may be quantised or sparse.
-      m.meshes[mi].primitives[pi].attributes["NORMAL"] = Appender{m}.vec3s(n);
+      // A new FLOAT accessor (the old one may be quantised or sparse); it takes the old one's
+      // place when nothing else uses that, so that no unused accessor keeps the broken values.
+      const int old_index = nit->second, fresh = Appender{m}.vec3s(n);
+      if (accessor_uses(m, old_index) == 1) {
+        tinygltf::Accessor a = m.accessors[size_t(fresh)];
+        a.name = m.accessors[size_t(old_index)].name;
+        m.accessors[size_t(old_index)] = a;
+        m.accessors.pop_back();
+      } else {
+        m.meshes[mi].primitives[pi].attributes["NORMAL"] = fresh;
+      }
       r.recomputed += bad.size();
       r.total += nor.count;
       if (std::find(r.meshes.begin(), r.meshes.end(), int(mi)) == r.meshes.end()) r.meshes.push_back(int(mi));

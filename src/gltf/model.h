@@ -182,6 +182,7 @@ std::vector<glm::uvec3> primitive_triangles(const Model& m, const tinygltf::Prim
 // glTF-Validator accepts 0.00674: what is kept passes it).
 constexpr double normal_length_tolerance = 0.006;
 bool usable_normal(double x, double y, double z);
+size_t accessor_uses(const Model& m, int index);
 struct NormalRepair {
   size_t recomputed = 0, total = 0;  // normals replaced, of the NORMAL values of the primitives repaired
   std::vector<int> meshes;           // meshes with a repaired primitive, in order

@@ -143,8 +143,9 @@ void check_tangent_space(const Model& m, const std::string& file) {
 
 // The file's own problems that have one right repair are repaired in the document, so that the
 // face is read and the output written from the repaired data: unusable normals are recomputed
-// and accessors' min/max rewritten from their data; what cannot be repaired is refused.
-void repair_document(Model& m, const std::string& path, std::vector<std::string>& warnings, uint32_t& recomputed) {
+// (before the face is read) and accessors' min/max rewritten from their data (after the face's
+// own checks, whose messages are the more specific); what cannot be repaired is refused.
+void repair_normals_of(Model& m, const std::string& path, std::vector<std::string>& warnings, uint32_t& recomputed) {
   check_tangent_space(m, path);
   const NormalRepair normals = repair_normals(m, path);
   recomputed = uint32_t(normals.recomputed);
@@ -156,6 +157,9 @@ void repair_document(Model& m, const std::string& path, std::vector<std::string>
                        "(area-weighted) in mesh " +
                        quoted_list(names) + "; the output carries the recomputed normals");
   }
+}
+
+void repair_bounds(Model& m, const std::string& path, std::vector<std::string>& warnings) {
   const std::vector<int> bounds = rewrite_bounds(m, path);
   if (!bounds.empty()) {
     std::string list;
@@ -172,8 +176,10 @@ FaceScene load_model_face(std::shared_ptr<FaceScene::Document> doc, const std::s
                           const FaceLoadOptions& options, const std::vector<std::string>& decoded) {
   std::vector<std::string> repairs;
   uint32_t recomputed = 0;
-  repair_document(doc->model, path, repairs, recomputed);
-  FaceScene face = face_of_model(std::move(doc), path, options);
+  repair_normals_of(doc->model, path, repairs, recomputed);
+  Model& model = doc->model;
+  FaceScene face = face_of_model(std::move(doc), path, options);  // the face's own checks come first
+  repair_bounds(model, path, repairs);
   face.normals_recomputed = recomputed;
   warn_decoded(face, decoded);
   face.warnings.insert(face.warnings.end(), repairs.begin(), repairs.end());
