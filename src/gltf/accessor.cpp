@@ -153,7 +153,9 @@ std::vector<int> rewrite_bounds(Model& m, const std::string& file) {
   for (size_t i = 0; i < m.accessors.size(); ++i) {
     tinygltf::Accessor& a = m.accessors[i];
     if (!required[i] && a.minValues.empty() && a.maxValues.empty()) continue;
-    if (a.count == 0 || !valid_component_type(a.componentType)) continue;
+    if (a.count == 0 || !valid_component_type(a.componentType) ||
+        tinygltf::GetNumComponentsInType(uint32_t(a.type)) <= 0)
+      continue;
     // Matrices of 1- and 2-byte components have padded columns (3.6.2.4), which read_accessor
     // does not skip; their bounds are left as declared.
     const bool matrix = a.type == TINYGLTF_TYPE_MAT2 || a.type == TINYGLTF_TYPE_MAT3 || a.type == TINYGLTF_TYPE_MAT4;
