@@ -15,6 +15,8 @@ packages+=(blender)
 # A single-node Slurm and its authentication daemon run the farm e2e (tests/e2e/slurm_e2e.sh) from a
 # temporary folder of its own; it uses neither their system services nor their files under /etc.
 packages+=(slurm-wlm munge)
+# assimp's glTF test models (/usr/share/assimp/models/glTF, glTF2): the inputs of tests/e2e/wild_e2e.sh.
+packages+=(assimp-testmodels)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -26,6 +26,7 @@ struct BatchArgs {
   double max_mean = -1.0;
   double max_mm = -1.0;
   bool skip_existing = false;
+  bool force = false;
   bool quiet = false;
 };
 
@@ -96,10 +97,10 @@ int run_merge(const BatchArgs& a) {
   if (!a.manifest.empty())
     throw Error(ExitCode::usage, "", "--merge-summaries", "takes summaries, not a manifest ('" + a.manifest + "')");
   if (a.summary.empty()) throw Error(ExitCode::usage, "", "--summary", "--merge-summaries needs --summary OUT.json");
-  if (a.shard != "1/1" || a.jobs != 0 || a.skip_existing || !a.maskle.empty() || a.method != "maskle")
+  if (a.shard != "1/1" || a.jobs != 0 || a.skip_existing || !a.maskle.empty() || a.method != "maskle" || a.force)
     throw Error(ExitCode::usage, "", "--merge-summaries",
-                "only takes --summary, --max-mean and --max-mm (the shards' --shard, -j, --skip-existing, --maskle and "
-                "--method are recorded in their summaries)");
+                "only takes --summary, --max-mean and --max-mm (the shards' --shard, -j, --skip-existing, --maskle, "
+                "--method and --force belong to the shards)");
   std::vector<BatchSummary> parts;
   for (const std::string& f : a.merge) {
     if (same_file(f, a.summary))
@@ -124,6 +125,7 @@ int run_batch_command(const BatchArgs& a) {
   o.max_mm = a.max_mm;
   o.method = a.method == "paper" ? Method::paper : Method::maskle;
   o.method_name = a.method;
+  o.force = a.force;
   const std::string maskle = a.maskle;
   o.default_maskle = [maskle]() { return maskle.empty() ? default_maskle_path() : maskle; };
   const Manifest manifest = load_manifest(a.manifest);
@@ -191,6 +193,9 @@ Command add_batch(CLI::App& root) {
   c->add_flag("-q,--quiet", args->quiet, "No progress on stderr (the table is still printed)")->group("Output");
   c->add_option("--method", args->method, "maskle (default) or paper, for every character")
       ->check(CLI::IsMember({"maskle", "paper"}))
+      ->group("Algorithm");
+  c->add_flag("--force", args->force,
+              "Rig every character even when its markers do not describe a face (as fit --force)")
       ->group("Algorithm");
   c->add_option("--max-mean", args->max_mean, "Exit 5 when any character's facial mean against its gold exceeds PCT")
       ->check(CLI::Range(0.0, 100.0))
