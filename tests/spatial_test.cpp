@@ -1,4 +1,4 @@
-// Tests of maskle::TriangleTree (src/spatial.cpp, CGAL AABB tree).
+// Tests of maskle::TriangleTree (src/spatial.cpp, CGAL AABB tree) and maskle::PointTree.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -277,6 +277,155 @@ TEST(TriangleTree, RegionTreeAnswersAsTheWholeTree) {
     EXPECT_EQ(region.intersects_triangle(a, b, c), whole.intersects_triangle(a, b, c)) << "triangle " << q;
   }
   EXPECT_TRUE(region.outside_built()) << "far queries needed the rest of the mesh";
+}
+
+// ---- PointTree: the k nearest, against brute force.
+
+double squared_distance(const glm::vec3& q, const glm::vec3& p) {
+  const double dx = double(q.x) - p.x, dy = double(q.y) - p.y, dz = double(q.z) - p.z;
+  return dx * dx + dy * dy + dz * dz;
+}
+
+// The squared distances of the k nearest points, nearest first (brute force).
+std::vector<double> brute_distances(const std::vector<glm::vec3>& pts, const glm::vec3& q, uint32_t k) {
+  std::vector<double> all;
+  for (const glm::vec3& p : pts) all.push_back(squared_distance(q, p));
+  std::sort(all.begin(), all.end());
+  all.resize(std::min<size_t>(k, all.size()));
+  return all;
+}
+
+// `got` holds distinct indices whose distances are the brute force's k smallest, nearest first
+// (which of several exactly equidistant points is left to the tree).
+::testing::AssertionResult are_nearest(const std::vector<glm::vec3>& pts, const glm::vec3& q, uint32_t k,
+                                       const std::vector<uint32_t>& got) {
+  std::vector<double> d;
+  for (uint32_t i : got) {
+    if (i >= pts.size()) return ::testing::AssertionFailure() << "index " << i << " out of range";
+    d.push_back(squared_distance(q, pts[i]));
+  }
+  std::vector<uint32_t> sorted = got;
+  std::sort(sorted.begin(), sorted.end());
+  if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end())
+    return ::testing::AssertionFailure() << "an index is listed twice";
+  if (d != brute_distances(pts, q, k))
+    return ::testing::AssertionFailure() << "distances differ from brute force (" << got.size() << " found)";
+  return ::testing::AssertionSuccess();
+}
+
+// Named point sets: surface-like, clustered and degenerate (many exact ties among them).
+std::vector<std::pair<const char*, std::vector<glm::vec3>>> point_sets() {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  std::normal_distribution<float> g(0.0f, 1.0f);
+  std::vector<std::pair<const char*, std::vector<glm::vec3>>> sets;
+  sets.emplace_back("icosphere", sphere().positions);
+  std::vector<glm::vec3> random_sphere;
+  for (int i = 0; i < 3000; ++i) {
+    glm::vec3 v(g(rng), g(rng), g(rng));
+    random_sphere.push_back(0.1f * glm::normalize(v) + glm::vec3(0.3f, -2.0f, 1.0f));
+  }
+  sets.emplace_back("random sphere", random_sphere);
+  std::vector<glm::vec3> grid;  // a regular grid in z = 0, every point listed twice
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 40; ++x) grid.emplace_back(0.25f * float(x), 0.25f * float(y), 0.0f);
+  grid.insert(grid.end(), grid.begin(), grid.end());
+  sets.emplace_back("doubled grid", grid);
+  std::vector<glm::vec3> clusters;
+  for (int c = 0; c < 6; ++c) {
+    const glm::vec3 at(5.0f * u(rng), 5.0f * u(rng), 5.0f * u(rng));
+    for (int i = 0; i < 400; ++i) clusters.push_back(at + 0.01f * glm::vec3(g(rng), g(rng), g(rng)));
+  }
+  sets.emplace_back("clusters", clusters);
+  sets.emplace_back("all equal", std::vector<glm::vec3>(300, glm::vec3(0.5f, -0.25f, 2.0f)));
+  std::vector<glm::vec3> line;
+  for (int i = 0; i < 500; ++i)
+    line.push_back(glm::vec3(1.0f, 2.0f, 3.0f) + float(i % 97) * glm::vec3(0.5f, 0.25f, 0.0f));
+  sets.emplace_back("collinear", line);
+  std::vector<glm::vec3> flat;
+  for (int i = 0; i < 2000; ++i) flat.emplace_back(u(rng), 1.5f, u(rng));
+  sets.emplace_back("flat", flat);
+  sets.emplace_back("one point", std::vector<glm::vec3>{glm::vec3(1.0f)});
+  return sets;
+}
+
+// Queries near and far from the points, exactly on some of them, and at the grid's symmetric spots.
+std::vector<glm::vec3> queries_for(const std::vector<glm::vec3>& pts) {
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  glm::vec3 lo = pts[0], hi = pts[0];
+  for (const glm::vec3& p : pts) {
+    lo = glm::min(lo, p);
+    hi = glm::max(hi, p);
+  }
+  const glm::vec3 mid = 0.5f * (lo + hi), half = 0.5f * (hi - lo) + glm::vec3(1e-3f);
+  std::vector<glm::vec3> q;
+  for (int i = 0; i < 60; ++i) q.push_back(mid + half * glm::vec3(u(rng), u(rng), u(rng)));
+  for (int i = 0; i < 20; ++i) q.push_back(mid + 1000.0f * glm::vec3(u(rng), u(rng), u(rng)));
+  for (size_t i = 0; i < pts.size(); i += std::max<size_t>(1, pts.size() / 25)) q.push_back(pts[i]);
+  q.push_back(glm::vec3(0.125f, 0.125f, 0.0f));  // the centre of a grid cell: four points tie
+  q.push_back(glm::vec3(0.125f, 0.25f, 1.0f));
+  return q;
+}
+
+TEST(SpatialPointTree, SameAsBruteForce) {
+  for (const auto& [name, pts] : point_sets()) {
+    const PointTree tree(pts);
+    std::vector<uint32_t> got;
+    for (const glm::vec3& q : queries_for(pts))
+      for (uint32_t k : {1u, 4u, 16u, 33u, uint32_t(pts.size()), uint32_t(pts.size()) + 7u}) {
+        tree.nearest(q, k, got);
+        ASSERT_TRUE(are_nearest(pts, q, k, got))
+            << name << ", k " << k << ", query " << q.x << " " << q.y << " " << q.z;
+      }
+  }
+}
+
+TEST(SpatialPointTree, RegionFirstSameAsBruteForce) {
+  for (const auto& [name, pts] : point_sets()) {
+    const Ball all = bounding_ball(pts);
+    for (float scale : {0.0f, 0.3f, 0.7f, 1.5f}) {
+      const PointTree tree(pts, Ball{all.centre + 0.2f * all.radius, all.radius * scale});
+      std::vector<uint32_t> got;
+      for (const glm::vec3& q : queries_for(pts))
+        for (uint32_t k : {1u, 16u, uint32_t(pts.size()) + 1u}) {
+          tree.nearest(q, k, got);
+          ASSERT_TRUE(are_nearest(pts, q, k, got)) << name << ", ball scale " << scale << ", k " << k;
+        }
+    }
+  }
+}
+
+TEST(SpatialPointTree, ZeroKAndNoPoints) {
+  std::vector<uint32_t> got{7};
+  PointTree(sphere().positions).nearest(glm::vec3(0.0f), 0, got);
+  EXPECT_TRUE(got.empty());
+  got = {7};
+  PointTree(std::vector<glm::vec3>{}).nearest(glm::vec3(0.0f), 5, got);
+  EXPECT_TRUE(got.empty());
+  got = {7};
+  PointTree(std::vector<glm::vec3>{}, Ball{glm::vec3(0.0f), 1.0f}).nearest(glm::vec3(0.0f), 5, got);
+  EXPECT_TRUE(got.empty());
+}
+
+TEST(SpatialPointTree, ConcurrentRegionFirstQueries) {
+  const std::vector<glm::vec3>& pts = sphere().positions;
+  const PointTree tree(pts, Ball{glm::vec3(0.8f, 0.0f, 0.0f), 0.5f});  // outside built on first need
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  std::vector<glm::vec3> q(2000);
+  for (glm::vec3& v : q) v = {u(rng), u(rng), u(rng)};
+  std::vector<std::vector<uint32_t>> got(4 * q.size());
+  std::vector<std::thread> threads;
+  for (size_t t = 0; t < 4; ++t)
+    threads.emplace_back([&, t] {
+      for (size_t i = 0; i < q.size(); ++i) tree.nearest(q[i], 16, got[t * q.size() + i]);
+    });
+  for (std::thread& th : threads) th.join();
+  for (size_t i = 0; i < q.size(); ++i) {
+    ASSERT_TRUE(are_nearest(pts, q[i], 16, got[i]));
+    for (size_t t = 1; t < 4; ++t) ASSERT_EQ(got[t * q.size() + i], got[i]) << "thread " << t;
+  }
 }
 
 }  // namespace
