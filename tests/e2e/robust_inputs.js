@@ -84,52 +84,42 @@ const png = Buffer.from('iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAIAAACQd1PeAAAADElEQVR
   add_mesh('tongue', octahedron(0.016, 0.003, 0.014), octa_tris, [slit[0], slit[1] - 0.006, slit[2] - 0.022]);
   w('eye.glb', glb(f.doc, f.bin));
 }
-// The face skinned to a body: spine (0, 0.4, 0) -> head (0, 0.6, 0); every vertex 0.8 head 0.2 spine.
-{
+// The face skinned to a body: `joints` (nodes 1..; the first child of the scene, each the parent of
+// the next), every vertex with the same influences `slots` ([skin joint, weight] per slot), inverse
+// binds from `binds` (the joints' world positions, identity rotations).
+function skinned_body(joints, slots, binds) {
   const f = {doc: clone(face.doc), bin: Buffer.from(face.bin)};
   const j = Buffer.alloc(V * 4), wt = Buffer.alloc(V * 16);
-  for (let v = 0; v < V; ++v) { j[v * 4] = 1; wt.writeFloatLE(0.8, v * 16); wt.writeFloatLE(0.2, v * 16 + 4); }
-  const ibm = Buffer.alloc(2 * 64);
-  [[0, -0.4, 0], [0, -0.6, 0]].forEach((t, k) => {
-    [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, t[0], t[1], t[2], 1].forEach((x, i) => ibm.writeFloatLE(x, k * 64 + i * 4));
+  for (let v = 0; v < V; ++v)
+    slots.forEach(([joint, x], k) => { j[v * 4 + k] = joint; wt.writeFloatLE(x, v * 16 + k * 4); });
+  const ibm = Buffer.alloc(binds.length * 64);
+  binds.forEach((t, k) => {
+    [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0 - t[0], 0 - t[1], 0 - t[2], 1].forEach((x, i) => ibm.writeFloatLE(x, k * 64 + i * 4));
   });
   const jv = append(f, j), wv = append(f, wt), bv = append(f, ibm);
   f.doc.accessors.push({bufferView: jv, componentType: 5121, count: V, type: 'VEC4'});
   f.doc.accessors.push({bufferView: wv, componentType: 5126, count: V, type: 'VEC4'});
-  f.doc.accessors.push({bufferView: bv, componentType: 5126, count: 2, type: 'MAT4'});
+  f.doc.accessors.push({bufferView: bv, componentType: 5126, count: binds.length, type: 'MAT4'});
   const n = f.doc.accessors.length;
   Object.assign(f.doc.meshes[0].primitives[0].attributes, {JOINTS_0: n - 3, WEIGHTS_0: n - 2});
   f.doc.nodes[0].skin = 0;
-  f.doc.nodes.push({name: 'spine', translation: [0, 0.4, 0], children: [2]}, {name: 'head', translation: [0, 0.2, 0]});
+  joints.forEach((jt, k) => f.doc.nodes.push(k + 1 < joints.length ? {...jt, children: [f.doc.nodes.length + 1]} : jt));
   f.doc.scenes[0].nodes.push(1);
-  f.doc.skins = [{joints: [1, 2], inverseBindMatrices: n - 1, skeleton: 1}];
+  f.doc.skins = [{joints: joints.map((_, k) => k + 1), inverseBindMatrices: n - 1, skeleton: 1}];
+  return f;
+}
+// spine (0, 0.4, 0) -> head (0, 0.6, 0); every vertex 0.8 head 0.2 spine.
+{
+  const f = skinned_body([{name: 'spine', translation: [0, 0.4, 0]}, {name: 'head', translation: [0, 0.2, 0]}],
+                         [[1, 0.8], [0, 0.2]], [[0, 0.4, 0], [0, 0.6, 0]]);
   w('skinned.glb', glb(f.doc, f.bin));
 }
 // The same body with its own jaw joint, named like the Maskle's: head -> jaw (0, -0.1, 0.05), binding
 // the mesh as head does; every vertex 0.2 spine, 0.6 head, 0.2 jaw (head + jaw = skinned.glb's 0.8).
 {
-  const f = {doc: clone(face.doc), bin: Buffer.from(face.bin)};
-  const j = Buffer.alloc(V * 4), wt = Buffer.alloc(V * 16);
-  for (let v = 0; v < V; ++v) {
-    j[v * 4] = 1; j[v * 4 + 2] = 2;
-    wt.writeFloatLE(0.6, v * 16); wt.writeFloatLE(0.2, v * 16 + 4); wt.writeFloatLE(0.2, v * 16 + 8);
-  }
-  const ibm = Buffer.alloc(3 * 64);
-  [[0, -0.4, 0], [0, -0.6, 0], [0, -0.5, -0.05]].forEach((t, k) => {
-    [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, t[0], t[1], t[2], 1].forEach((x, i) => ibm.writeFloatLE(x, k * 64 + i * 4));
-  });
-  const jv = append(f, j), wv = append(f, wt), bv = append(f, ibm);
-  f.doc.accessors.push({bufferView: jv, componentType: 5121, count: V, type: 'VEC4'});
-  f.doc.accessors.push({bufferView: wv, componentType: 5126, count: V, type: 'VEC4'});
-  f.doc.accessors.push({bufferView: bv, componentType: 5126, count: 3, type: 'MAT4'});
-  const n = f.doc.accessors.length;
-  Object.assign(f.doc.meshes[0].primitives[0].attributes, {JOINTS_0: n - 3, WEIGHTS_0: n - 2});
-  f.doc.nodes[0].skin = 0;
-  f.doc.nodes.push({name: 'spine', translation: [0, 0.4, 0], children: [2]},
-                   {name: 'head', translation: [0, 0.2, 0], children: [3]},
-                   {name: 'jaw', translation: [0, -0.1, 0.05]});
-  f.doc.scenes[0].nodes.push(1);
-  f.doc.skins = [{joints: [1, 2, 3], inverseBindMatrices: n - 1, skeleton: 1}];
+  const f = skinned_body([{name: 'spine', translation: [0, 0.4, 0]}, {name: 'head', translation: [0, 0.2, 0]},
+                          {name: 'jaw', translation: [0, -0.1, 0.05]}],
+                         [[1, 0.6], [0, 0.2], [2, 0.2]], [[0, 0.4, 0], [0, 0.6, 0], [0, 0.5, 0.05]]);
   w('skinned_jaw.glb', glb(f.doc, f.bin));
 }
 // Draco extension over uncompressed data, NaN, accessor out of range, JSON syntax error, corrupt GLB.
