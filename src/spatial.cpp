@@ -595,6 +595,7 @@ struct PointPart {
   void build() {
     points.shrink_to_fit();
     ids.shrink_to_fit();
+    if (points.empty()) return;  // no tree over nothing (CGAL's build reads its first point); nearest() checks
     tree = std::make_unique<PSearch::Tree>(boost::counting_iterator<uint32_t>(0),
                                            boost::counting_iterator<uint32_t>(uint32_t(points.size())),
                                            PSearch::Splitter(), PTraits(IndexedPoints{&points}));
