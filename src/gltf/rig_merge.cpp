@@ -227,7 +227,9 @@ std::vector<int> add_rig(Model& m, int scene_hint, const FaceScene& face, const 
     std::vector<glm::u16vec4> joints(rig.joints.begin() + b, rig.joints.begin() + e);
     std::vector<glm::vec4> weights(rig.weights.begin() + b, rig.weights.begin() + e);
     if (b == e && position_accessor(mesh.primitives[pi]) >= 0) {
-      const size_t n = m.accessors[size_t(position_accessor(mesh.primitives[pi]))].count;
+      // Read, not only counted: the reader checks the count against its bufferView (a points or
+      // lines primitive was never read for the face).
+      const size_t n = read_accessor(m, position_accessor(mesh.primitives[pi]), {TINYGLTF_TYPE_VEC3}, face.path).count;
       joints.assign(n, glm::u16vec4(0));
       weights.assign(n, glm::vec4(1, 0, 0, 0));
     }
