@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cstring>
+#include <limits>
 #include <ostream>
 #include <sstream>
 #include <string>
@@ -84,6 +85,22 @@ void embed_images(Model& m) {
   }
 }
 
+// tinygltf writes an integer accessor's min/max as int: a bound outside int's range (UNSIGNED_INT
+// data above 2^31 - 1) would be converted with undefined behaviour. Such bounds are dropped (only
+// POSITION, a float accessor, must have them).
+void drop_unwritable_bounds(Model& m) {
+  auto fits = [](const std::vector<double>& v) {
+    return std::all_of(v.begin(), v.end(), [](double x) {
+      return x >= double(std::numeric_limits<int>::min()) && x <= double(std::numeric_limits<int>::max());
+    });
+  };
+  for (tinygltf::Accessor& a : m.accessors)
+    if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT && !(fits(a.minValues) && fits(a.maxValues))) {
+      a.minValues.clear();
+      a.maxValues.clear();
+    }
+}
+
 }  // namespace
 
 // Serialises a model (buffers merged, images embedded) to `path`: .glb with one BIN chunk, or
@@ -94,6 +111,7 @@ void write_model(Model model, const std::string& path) {
     throw Error(ExitCode::usage, path, "", "unknown output format '" + ext + "': the output must end in .glb or .gltf");
   merge_buffers(model);
   embed_images(model);
+  drop_unwritable_bounds(model);
   tinygltf::TinyGLTF writer;
   writer.SetImageWriter(keep_image_uri, nullptr);
   if (ext == ".glb") {  // streamed into the file: no copy of the output in memory
