@@ -196,6 +196,163 @@ Fit icp(const std::vector<glm::vec3>& sp, const std::vector<glm::vec3>& sn, Pose
   return f;
 }
 
+// The face's plane of mirror symmetry, refined from (o, n) by mirror ICP (Gauss-Newton): each
+// point p is reflected about the plane, matched to the nearest face vertex q whose normal agrees
+// with p's reflected normal, and the plane (normal and offset, 3 degrees of freedom) moves to
+// minimise the squared distances of the reflected points to the tangent planes at their matches.
+// Point-to-plane, since a reflected point may slide along the surface unseen: the sides of the
+// nose, the eye sockets and the cheeks fix the plane, the front of the face does not.
+void symmetry_plane(const std::vector<glm::vec3>& pts, const std::vector<glm::vec3>& nrm, const Target& target, float S,
+                    glm::vec3& o, glm::vec3& n) {
+  std::vector<uint32_t> near;
+  for (int round = 0; round < 10; ++round) {
+    const glm::vec3 u = glm::normalize(glm::cross(n, std::fabs(n.y) < 0.9f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0)));
+    const glm::vec3 v = glm::cross(n, u);
+    glm::dmat3 A(0.0);
+    glm::dvec3 b(0.0);
+    size_t count = 0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const glm::vec3 p = pts[i] - o;
+      const float h = glm::dot(p, n);
+      const glm::vec3 r = p - 2.0f * h * n + o;
+      const glm::vec3 rn = nrm[i] - 2.0f * glm::dot(nrm[i], n) * n;
+      target.tree->nearest(r, 4, near);
+      float best = 0.2f * S;
+      int pick = -1;
+      for (uint32_t q : near) {
+        const float d = glm::length((*target.positions)[q] - r);
+        if (d < best && glm::dot((*target.normals)[q], rn) > 0.5f) {
+          best = d;
+          pick = int(q);
+        }
+      }
+      if (pick < 0) continue;
+      const glm::vec3& m = (*target.normals)[pick];
+      const float res = glm::dot(r - (*target.positions)[pick], m);
+      if (std::fabs(res) > 0.1f * S) continue;
+      const float nm = glm::dot(n, m);
+      const glm::dvec3 J(2.0f * nm, -2.0f * (glm::dot(u, p) * nm + h * glm::dot(u, m)),
+                         -2.0f * (glm::dot(v, p) * nm + h * glm::dot(v, m)));
+      A += glm::outerProduct(J, J);
+      b -= J * double(res);
+      ++count;
+    }
+    if (count < 16) return;
+    for (int k = 0; k < 3; ++k) A[k][k] += 1e-6 * S * S * double(count);
+    const glm::dvec3 x = glm::inverse(A) * b;
+    // o moves along n by the offset step (the plane n.(y - o) = eps after the step).
+    o += float(x.x) * n;
+    n = glm::normalize(n + float(x.y) * u + float(x.z) * v);
+    if (std::fabs(x.x) < 1e-4 * S && std::fabs(x.y) < 1e-4 && std::fabs(x.z) < 1e-4) break;
+  }
+}
+
+// The lateral ends of the mouth's slit, traced on a depth image of the face seen from the front
+// (frame: centre between the lips, left, up, front; E the outer-eye distance, gap the lips' opening):
+// each column's slit is the row, near the previous column's, deepest below the highest surface
+// within reach above and below it; the end is the first column where that depth falls below a
+// fifth of the depth at the midline. Holes (no front-facing surface: an open mouth) count as deep.
+struct SlitEnds {
+  bool found[2] = {false, false};  // left, right
+  glm::vec3 point[2];
+};
+
+SlitEnds slit_ends(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3>& tris, const glm::vec3& centre,
+                   const glm::vec3& left, const glm::vec3& up, const glm::vec3& front, float E, float gap) {
+  SlitEnds out;
+  const float h = 0.004f * E;
+  const int nx = 301, ny = 2 * int((0.25f * E + 0.5f * gap) / h) + 1;
+  const float x0 = -0.5f * float(nx - 1) * h, y0 = -0.5f * float(ny - 1) * h;
+  const float none = -std::numeric_limits<float>::infinity();
+  std::vector<float> Z(size_t(nx) * size_t(ny), none);
+  auto local = [&](const glm::vec3& v) {
+    const glm::vec3 d = v - centre;
+    return glm::vec3(glm::dot(d, left), glm::dot(d, up), glm::dot(d, front));
+  };
+  for (const glm::uvec3& t : tris) {
+    const glm::vec3 a = local(p[t.x]), b = local(p[t.y]), c = local(p[t.z]);
+    const float den = (b.y - c.y) * (a.x - c.x) + (c.x - b.x) * (a.y - c.y);
+    if (den <= 0.0f) continue;  // back-facing or edge-on
+    const int i0 = std::max(0, int(std::ceil((std::min({a.x, b.x, c.x}) - x0) / h)));
+    const int i1 = std::min(nx - 1, int(std::floor((std::max({a.x, b.x, c.x}) - x0) / h)));
+    const int j0 = std::max(0, int(std::ceil((std::min({a.y, b.y, c.y}) - y0) / h)));
+    const int j1 = std::min(ny - 1, int(std::floor((std::max({a.y, b.y, c.y}) - y0) / h)));
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const float X = x0 + float(i) * h, Y = y0 + float(j) * h;
+        const float l1 = ((b.y - c.y) * (X - c.x) + (c.x - b.x) * (Y - c.y)) / den;
+        const float l2 = ((c.y - a.y) * (X - c.x) + (a.x - c.x) * (Y - c.y)) / den;
+        const float l3 = 1.0f - l1 - l2;
+        if (l1 < 0.0f || l2 < 0.0f || l3 < 0.0f) continue;
+        float& z = Z[size_t(j) * size_t(nx) + size_t(i)];
+        z = std::max(z, l1 * a.z + l2 * b.z + l3 * c.z);
+      }
+  }
+  // A hole takes the depth of the deepest surface seen in its column (the slit's floor).
+  for (int i = 0; i < nx; ++i) {
+    float deepest = std::numeric_limits<float>::infinity();
+    for (int j = 0; j < ny; ++j) {
+      const float z = Z[size_t(j) * size_t(nx) + size_t(i)];
+      if (z != none) deepest = std::min(deepest, z);
+    }
+    if (!std::isfinite(deepest)) continue;
+    for (int j = 0; j < ny; ++j) {
+      float& z = Z[size_t(j) * size_t(nx) + size_t(i)];
+      if (z == none) z = deepest;
+    }
+  }
+  const int win = std::max(1, int((0.06f * E + 0.5f * gap) / h));
+  const int mid = nx / 2;
+  for (int side = 0; side < 2; ++side) {
+    const int step = side == 0 ? 1 : -1;
+    int r = ny / 2;
+    std::vector<std::pair<int, float>> trace;  // row, depth per column from the midline
+    for (int i = mid; i >= 0 && i < nx; i += step) {
+      int best = r;
+      float bd = -std::numeric_limits<float>::infinity();
+      for (int j = std::max(win, r - 3); j <= std::min(ny - 1 - win, r + 3); ++j) {
+        float above = none, below = none;
+        for (int k = 1; k <= win; ++k) {
+          above = std::max(above, Z[size_t(j + k) * size_t(nx) + size_t(i)]);
+          below = std::max(below, Z[size_t(j - k) * size_t(nx) + size_t(i)]);
+        }
+        const float d = std::min(above, below) - Z[size_t(j) * size_t(nx) + size_t(i)];
+        if (d > bd || (d == bd && std::abs(j - r) < std::abs(best - r))) {
+          bd = d;
+          best = j;
+        }
+      }
+      if (bd > 0.1f * E) {
+        // Seen through an opening: the middle of the opening's run of deep pixels in this column.
+        const float zb = Z[size_t(best) * size_t(nx) + size_t(i)] + 0.05f * E;
+        int lo = best, hi = best;
+        while (lo > 0 && best - lo < win && Z[size_t(lo - 1) * size_t(nx) + size_t(i)] < zb) --lo;
+        while (hi < ny - 1 && hi - best < win && Z[size_t(hi + 1) * size_t(nx) + size_t(i)] < zb) ++hi;
+        best = (lo + hi) / 2;
+      }
+      r = best;
+      trace.emplace_back(r, bd);
+    }
+    // The depth beside the midline (the midline itself may be closed where the lips touch).
+    const size_t k0 = size_t(0.02f * E / h), k1 = size_t(0.08f * E / h);
+    if (trace.size() <= k1) continue;
+    std::vector<float> near_mid;
+    for (size_t k = k0; k <= k1; ++k) near_mid.push_back(trace[k].second);
+    std::nth_element(near_mid.begin(), near_mid.begin() + near_mid.size() / 2, near_mid.end());
+    const float d0 = near_mid[near_mid.size() / 2];
+    if (d0 < 0.01f * E) continue;
+    for (size_t k = k1; k < trace.size(); ++k)
+      if (trace[k].second < 0.02f * E) {
+        const int i = mid + step * int(k), j = trace[k].first;
+        const float X = x0 + float(i) * h, Y = y0 + float(j) * h, z = Z[size_t(j) * size_t(nx) + size_t(i)];
+        out.point[side] = centre + X * left + Y * up + z * front;
+        out.found[side] = true;
+        break;
+      }
+  }
+  return out;
+}
+
 // Geodesic distance along the mask's edges from vertex `from` (Dijkstra).
 std::vector<float> edge_distances(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3>& tris, uint32_t from) {
   std::vector<std::vector<uint32_t>> adj(p.size());
@@ -552,10 +709,11 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   const std::vector<glm::vec3> xn = vertex_normals(x, maskle.triangles);
   std::vector<uint32_t> near;
   const float nw = 0.3f * S;
-  // The eyes first: they fix the face's symmetry plane (through the outer eyes' midpoint, normal to
-  // the line between them; the outer eyes err symmetrically, the inner ones not always), on which the four lip markers
-  // lie: those are snapped near the landmark projected onto the plane, a vertex off the plane costing (its distance /
-  // 0.05 S)^2 S^2.
+  // The normal compared is the rigidly posed template's (the registration may fold the mask near a
+  // landmark it pulls far). The eyes first: they start the face's symmetry plane (through the outer
+  // eyes' midpoint, normal to the line between them), which mirror ICP then fits to the face, and on
+  // which the four lip markers lie: those are snapped near the landmark projected onto the plane, a
+  // vertex off the plane costing (its distance / 0.05 S)^2 S^2.
   static constexpr int order[marker_count] = {eye_left_inner,    eye_left_outer,     eye_right_inner, eye_right_outer,
                                               mouth_corner_left, mouth_corner_right, upper_lip_top,   upper_lip_bottom,
                                               lower_lip_top,     lower_lip_bottom};
@@ -581,13 +739,19 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
       sym_o = 0.5f * (out.points[eye_left_outer] + out.points[eye_right_outer]);
       const glm::vec3 d = out.points[eye_left_outer] - out.points[eye_right_outer];
       if (glm::length(d) > 0.0f) sym_n = glm::normalize(d);
+      std::vector<glm::vec3> pts, nrm;
+      for (uint32_t v : surface) {
+        pts.push_back(x[v]);
+        nrm.push_back(xn[v]);
+      }
+      symmetry_plane(pts, nrm, fine, S, sym_o, sym_n);
     }
     const glm::vec3 xl = lip ? x[l] - glm::dot(x[l] - sym_o, sym_n) * sym_n : x[l];
     fine.tree->nearest(xl, lip ? 24 : 8, near);
     float bestc = std::numeric_limits<float>::infinity();
     uint32_t pick = near.empty() ? 0 : near[0];
     for (uint32_t q : near) {
-      const glm::vec3 dn = rn[q] - xn[l];
+      const glm::vec3 dn = rn[q] - upper.rotation * mask_normals[l];
       const glm::vec3 dp = rp[q] - xl;
       const float lat = lip ? glm::dot(rp[q] - sym_o, sym_n) / (0.05f * S) : 0.0f;
       const float c = glm::dot(dp, dp) + nw * nw * glm::dot(dn, dn) + S * S * lat * lat;
@@ -615,12 +779,41 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
     }
     out.markers[k] = first[region[pick]];
     out.points[k] = face.positions[out.markers[k]];
-    const float plane = std::fabs(glm::dot(x[l] - rp[pick], rn[pick])) / S;
+    float plane = std::fabs(glm::dot(x[l] - rp[pick], rn[pick])) / S;
+    for (uint32_t q : near) plane = std::min(plane, std::fabs(glm::dot(x[l] - rp[q], rn[q])) / S);
     const float off = glm::length(x[l] - rp[pick]) / S;
     // Confidence: the rigid fit's quality and how well the fitted landmark lies on the face.
     const float c = (1.0f - best.unmatched) * std::exp(-(plane / 0.05f) * (plane / 0.05f)) *
                     std::exp(-(off / 0.25f) * (off / 0.25f));
     out.confidence[k] = std::clamp(c, 0.0f, 1.0f);
+  }
+  {
+    // The mouth corners at the lateral ends of the slit, where the slit is seen and the end lies
+    // near the registered corner.
+    const float E = glm::length(out.points[eye_left_outer] - out.points[eye_right_outer]);
+    const glm::vec3 left = glm::dot(sym_n, upper.rotation[0]) < 0.0f ? -sym_n : sym_n;
+    const glm::vec3 upl = glm::normalize(up - glm::dot(up, left) * left);
+    const glm::vec3 frontl = glm::cross(left, upl);
+    std::vector<uint32_t> index(nv, ~0u);
+    for (uint32_t i = 0; i < region.size(); ++i) index[region[i]] = i;
+    std::vector<glm::uvec3> tris;
+    for (const glm::uvec3& t : mesh.triangles)
+      if (index[t.x] != ~0u && index[t.y] != ~0u && index[t.z] != ~0u)
+        tris.emplace_back(index[t.x], index[t.y], index[t.z]);
+    const glm::vec3 lips_u = out.points[upper_lip_bottom], lips_l = out.points[lower_lip_top];
+    const SlitEnds ends =
+        slit_ends(rp, tris, 0.5f * (lips_u + lips_l), left, upl, frontl, E, glm::length(lips_u - lips_l));
+    for (int side = 0; side < 2; ++side) {
+      const int k = side == 0 ? mouth_corner_left : mouth_corner_right;
+      if (!ends.found[side] || glm::length(ends.point[side] - out.points[k]) > 0.15f * E) continue;
+      const float ratio = std::fabs(glm::dot(ends.point[side] - sym_o, sym_n)) /
+                          std::max(1e-12f, std::fabs(glm::dot(out.points[k] - sym_o, sym_n)));
+      if (ratio < 0.75f || ratio > 1.33f) continue;
+      fine.tree->nearest(ends.point[side], 1, near);
+      if (near.empty()) continue;
+      out.markers[k] = first[region[near[0]]];
+      out.points[k] = face.positions[out.markers[k]];
+    }
   }
   out.face_size = face_frame(out.points).size;
   float worst = 1.0f;

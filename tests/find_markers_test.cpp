@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <string>
 
 #include <glm/geometric.hpp>
@@ -193,3 +194,70 @@ TEST(FindMarkers, FaceSeenFromBehindIsRefused) {
 }
 
 TEST(FindMarkers, EmptyMeshIsRefused) { expect_refused(TriMesh{}, "empty"); }
+
+// The example face with its mouth widened by 35% (stretched sideways, most at the lip line, fading
+// within about half a face size above and below): every marker, the corners with the lips, is
+// found where the stretch put it.
+TEST(FindMarkers, WidenedMouthIsFound) {
+  const Example& e = neutral_example();
+  const FaceFrame f = face_frame(e.truth);
+  const glm::vec3 mouth = 0.5f * (e.truth[upper_lip_bottom] + e.truth[lower_lip_top]);
+  auto widen = [&](glm::vec3 p) {
+    const float dy = (p.y - mouth.y) / (0.25f * f.size);
+    p.x = mouth.x + (p.x - mouth.x) * (1.0f + 0.35f * std::exp(-dy * dy));
+    return p;
+  };
+  TriMesh face = e.mesh;
+  for (glm::vec3& p : face.positions) p = widen(p);
+  face.normals = vertex_normals(face.positions, face.triangles);
+  MarkerPoints truth;
+  for (int k = 0; k < marker_count; ++k) truth[k] = widen(e.truth[k]);
+  expect_found(face, truth, 0.05f, "mh_neutral, mouth widened");
+}
+
+// The example face with its left eye lifted by 0.1 S (a bump of radius 0.3 S): the line between
+// the outer eyes tilts, the face's midline does not. The symmetry plane is fitted to the face, so
+// the four lip markers stay on the midline (started from the eyes alone they were 6-9% of the eye
+// distance beside it).
+TEST(FindMarkers, LiftedEyeDoesNotTiltTheMidline) {
+  const Example& e = neutral_example();
+  const FaceFrame f = face_frame(e.truth);
+  const glm::vec3 c = e.truth[eye_left_outer];
+  const float A = 0.1f * f.size, r = 0.3f * f.size;
+  auto lift = [&](glm::vec3 p) {
+    const glm::vec3 d = p - c;
+    p.y += A * std::exp(-glm::dot(d, d) / (r * r));
+    return p;
+  };
+  TriMesh face = e.mesh;
+  for (glm::vec3& p : face.positions) p = lift(p);
+  face.normals = vertex_normals(face.positions, face.triangles);
+  MarkerPoints truth;
+  for (int k = 0; k < marker_count; ++k) truth[k] = lift(e.truth[k]);
+  expect_found(face, truth, 0.05f, "mh_neutral, left eye lifted");
+  const MarkerSearch s = find_markers(face, default_maskle(), "lifted eye");
+  const float eye = outer_eye_distance(truth);
+  for (int k : {upper_lip_top, upper_lip_bottom, lower_lip_top, lower_lip_bottom})
+    EXPECT_LE(glm::length(s.points[k] - truth[k]), 0.02f * eye) << marker_names()[k];
+}
+
+// The MakeHuman faces of the bench data (skipped without it): every marker within 5% of the outer-eye
+// distance of the given one. On mh_asian_male_old the registered mouth corners are 12.8% off (too
+// wide and deep); read off the slit's ends they are within 4%.
+TEST(FindMarkers, EveryMakeHumanBenchFaceWithinFivePercent) {
+  const std::string dir = test::bench_dir();
+  if (dir.empty() || !std::filesystem::exists(dir + "/cases/mh_asian_male_old"))
+    GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
+  int faces = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir + "/cases")) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind("mh_", 0) != 0) continue;
+    const FaceScene f = load_face(entry.path().string() + "/face.glb");
+    const MarkerIndices mk = load_markers(entry.path().string() + "/markers.json", uint32_t(f.mesh.positions.size()));
+    MarkerPoints truth;
+    for (int k = 0; k < marker_count; ++k) truth[k] = f.mesh.positions[mk[k]];
+    expect_found(f.mesh, truth, 0.05f, name);
+    ++faces;
+  }
+  EXPECT_GE(faces, 10) << "the bench's ten MakeHuman faces";
+}
