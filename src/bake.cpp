@@ -4,8 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
 
 #include "maskle/error.h"
 #include "maskle/spatial.h"
@@ -56,10 +59,14 @@ std::vector<float> reorder_columns(const std::vector<float>& w, size_t nj, const
   return out;
 }
 
-void set_anchors(Maskle& m, const SkinnedMesh& gold, const std::vector<int>& order) {
+float mask_size(const Maskle& m) {
   MarkerPoints lm;
   for (int k = 0; k < marker_count; ++k) lm[k] = m.positions[m.landmarks[k]];
-  const float size = face_frame(lm).size;
+  return face_frame(lm).size;
+}
+
+void set_anchors(Maskle& m, const SkinnedMesh& gold, const std::vector<int>& order) {
+  const float size = mask_size(m);
   for (int j : order) m.anchors.push_back(make_anchor(gold.joint_positions[j], m.positions, m.triangles, size));
 }
 
@@ -173,6 +180,42 @@ Maskle bake_onto_template(const SkinnedMesh& gold, const TriMesh& gold_face, con
   m.weights = normalised_rows(m.weights, nj);
   set_anchors(m, gold, order);
   validate_maskle(m, gold_file);
+  return m;
+}
+
+Maskle bake_average(const Maskle& base, const std::vector<BakeFace>& faces, const FitOptions& fit_options) {
+  if (faces.empty()) return base;
+  const size_t nv = base.positions.size();
+  const size_t nj = base.joint_names.size();
+  const float size = mask_size(base);
+  std::vector<double> weights(base.weights.begin(), base.weights.end());
+  std::vector<glm::dvec3> joints(nj);
+  for (size_t j = 0; j < nj; ++j)
+    joints[j] = glm::dvec3(anchor_position(base.anchors[j], base.positions, base.triangles, size));
+  for (const BakeFace& f : faces) {
+    const Maskle fitted = bake_onto_template(f.gold, f.face, f.markers, base, fit_options, f.file);
+    if (fitted.joint_names.size() != nj)
+      throw input_error(f.file, "skins",
+                        "the skin has " + std::to_string(fitted.joint_names.size()) + " joints, the first gold " +
+                            std::to_string(nj) + "; every gold must have the same joints");
+    for (size_t j = 0; j < nj; ++j) {
+      const auto it = std::find(fitted.joint_names.begin(), fitted.joint_names.end(), base.joint_names[j]);
+      if (it == fitted.joint_names.end())
+        throw input_error(f.file, "skins",
+                          "the skin has no joint '" + base.joint_names[j] + "'; every gold must have the same joints");
+      const size_t c = size_t(it - fitted.joint_names.begin());
+      for (size_t v = 0; v < nv; ++v) weights[v * nj + j] += fitted.weights[v * nj + c];
+      // The face's joint, placed on its fitted mask, carried onto the unfitted base mask.
+      joints[j] += glm::dvec3(anchor_position(fitted.anchors[c], base.positions, base.triangles, size));
+    }
+  }
+  const double n = double(faces.size() + 1);
+  Maskle m = base;
+  std::vector<float> mean(weights.size());
+  for (size_t i = 0; i < weights.size(); ++i) mean[i] = float(weights[i] / n);
+  m.weights = normalised_rows(mean, nj);
+  for (size_t j = 0; j < nj; ++j) m.anchors[j] = make_anchor(glm::vec3(joints[j] / n), m.positions, m.triangles, size);
+  validate_maskle(m, faces.front().file);
   return m;
 }
 

@@ -73,6 +73,10 @@ set_tests_properties(e2e_slurm PROPERTIES TIMEOUT 600)
 # Inputs from the wild: every glTF/GLB of Debian's assimp-testmodels through fit, fit --force and batch.
 add_test(NAME e2e_wild COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/wild_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
 set_tests_properties(e2e_wild PROPERTIES TIMEOUT 600)
+# maskle bake with several faces: the one-face recipe of default.glb byte for byte, averaging, refusals.
+add_test(NAME e2e_bake COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e/bake_e2e.sh $<TARGET_FILE:maskle> ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e_bake PROPERTIES TIMEOUT 300)
 # The scripts find the benchmark cases through the environment (tests/e2e/lib.sh).
-set_tests_properties(e2e_cli e2e_clients e2e_batch e2e_robust e2e_codec e2e_markers e2e_slurm e2e_wild PROPERTIES
+set_tests_properties(e2e_cli e2e_clients e2e_batch e2e_robust e2e_codec e2e_markers e2e_slurm e2e_wild e2e_bake
+                     PROPERTIES
                      ENVIRONMENT "MASKLE_BENCH_DIR=${MASKLE_BENCH_DIR}")

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 
+#include "helpers.h"
 #include "maskle/bones.h"
 #include "maskle/compare.h"
 #include "maskle/error.h"
@@ -178,6 +179,130 @@ TEST(BakeFromFace, FittingTheBakedMaskleOntoItsFaceReproducesTheGold) {
     ASSERT_NE(g, gold.joint_names.end()) << r.rig.joint_names[j];
     EXPECT_LT(glm::length(r.rig.joint_positions[j] - gold.joint_positions[g - gold.joint_names.begin()]), 1e-4f)
         << "joint " << r.rig.joint_names[j] << " of the round trip, in metres; measured at most 5.7e-6 (the root)";
+  }
+}
+
+// Two faces made in code for bake_average: a smooth height field (grid spacing 0.025, the ten
+// markers on grid vertices), the second the first moved by a similarity, each with known weights
+// of the joints "a" (a hat around the mouth) and "b" (a hat around the left eye).
+constexpr int grid_nx = 48, grid_ny = 52;
+constexpr float grid_x0 = -0.6f, grid_y0 = -0.4f, grid_step = 0.025f;
+
+uint32_t grid_vertex(float x, float y) {
+  return uint32_t(std::lround((y - grid_y0) / grid_step) * (grid_nx + 1) + std::lround((x - grid_x0) / grid_step));
+}
+
+float hat(const glm::vec3& p, float cx, float cy, float radius) {
+  return std::max(0.0f, 1.0f - glm::length(glm::vec2(p.x - cx, p.y - cy)) / radius);
+}
+
+struct SyntheticFace {
+  SkinnedMesh gold;
+  TriMesh face;
+  MarkerIndices markers;
+};
+
+// Weights: a = a_scale * hat(mouth), b = b_scale * hat(left eye), rest the remainder. Joints in
+// the face's frame before `move`; the whole face (mesh, normals, joints) is then moved by `move`.
+SyntheticFace synthetic_face(float a_scale, float b_scale, const std::vector<glm::vec3>& joints,
+                             const glm::mat4& move) {
+  SyntheticFace f;
+  TriMesh m =
+      test::grid(grid_nx, grid_ny, grid_x0, grid_x0 + grid_nx * grid_step, grid_y0, grid_y0 + grid_ny * grid_step);
+  for (glm::vec3& p : m.positions) p.z = 0.15f * std::exp(-(p.x * p.x) / 0.2f) + 0.05f * std::cos(3.0f * p.y);
+  f.markers[mouth_corner_left] = grid_vertex(0.25f, 0.0f);
+  f.markers[mouth_corner_right] = grid_vertex(-0.25f, 0.0f);
+  f.markers[upper_lip_top] = grid_vertex(0.0f, 0.1f);
+  f.markers[upper_lip_bottom] = grid_vertex(0.0f, 0.025f);
+  f.markers[lower_lip_top] = grid_vertex(0.0f, -0.025f);
+  f.markers[lower_lip_bottom] = grid_vertex(0.0f, -0.1f);
+  f.markers[eye_left_inner] = grid_vertex(0.2f, 0.7f);
+  f.markers[eye_left_outer] = grid_vertex(0.45f, 0.7f);
+  f.markers[eye_right_inner] = grid_vertex(-0.2f, 0.7f);
+  f.markers[eye_right_outer] = grid_vertex(-0.45f, 0.7f);
+  f.gold.joint_names = {"rest", "a", "b"};
+  f.gold.joint_parents = {-1, 0, 0};
+  for (const glm::vec3& p : m.positions) {
+    const float a = a_scale * hat(p, 0.0f, 0.0f, 0.3f), b = b_scale * hat(p, 0.3f, 0.7f, 0.2f);
+    f.gold.weights.insert(f.gold.weights.end(), {1.0f - a - b, a, b});
+  }
+  m.positions = test::transformed(move, m.positions);
+  m.normals = vertex_normals(m.positions, m.triangles);
+  f.gold.mesh = m;
+  f.face = m;
+  f.gold.joint_positions = test::transformed(move, joints);
+  return f;
+}
+
+const std::vector<glm::vec3> joints_first = {{0.0f, 0.3f, -0.3f}, {0.0f, 0.0f, 0.15f}, {0.3f, 0.7f, 0.05f}};
+const std::vector<glm::vec3> joints_second = {{0.0f, 0.3f, -0.3f}, {0.0f, 0.02f, 0.15f}, {0.3f, 0.74f, 0.05f}};
+
+BakeFace bake_face(SyntheticFace f, const std::string& file) {
+  BakeFace b;
+  b.gold = std::move(f.gold);
+  b.face = std::move(f.face);
+  b.markers = f.markers;
+  b.file = file;
+  return b;
+}
+
+TEST(BakeAverage, TheWeightsAndJointsAreTheMeanOverTheFaces) {
+  const SyntheticFace first = synthetic_face(1.0f, 0.0f, joints_first, glm::mat4(1.0f));
+  const Maskle base = bake_from_face(first.gold, first.markers, BakeOptions{}, "first.glb");
+  const Maskle m =
+      bake_average(base, {bake_face(synthetic_face(0.5f, 0.6f, joints_second, test::similarity()), "second.glb")},
+                   fit_options_for(Method::maskle));
+  EXPECT_NO_THROW(validate_maskle(m, "averaged.glb")) << "the averaged Maskle satisfies the asset's invariants";
+  EXPECT_EQ(m.positions, base.positions) << "the mask is the first face's";
+  EXPECT_EQ(m.faces, base.faces) << "the polygons are the first face's";
+  EXPECT_EQ(m.landmarks, base.landmarks) << "the landmarks are the first face's";
+  EXPECT_EQ(m.joint_names, base.joint_names) << "the joints are the first face's";
+  EXPECT_EQ(m.joint_parents, base.joint_parents) << "the joint tree is the first face's";
+  // Mean of (1, 0) and (0.5, 0.6) times the hats, at the same place of the two faces.
+  float worst_a = 0.0f, worst_b = 0.0f;
+  for (uint32_t v = 0; v < m.vertex_count(); ++v) {
+    const glm::vec3& p = base.positions[v];
+    worst_a = std::max(worst_a, std::abs(m.weight(v, 1) - 0.75f * hat(p, 0.0f, 0.0f, 0.3f)));
+    worst_b = std::max(worst_b, std::abs(m.weight(v, 2) - 0.3f * hat(p, 0.3f, 0.7f, 0.2f)));
+  }
+  // The second face is the first's shape moved: the fit lays the mask onto the same places.
+  EXPECT_LT(worst_a, 1e-4f) << "joint a: the mean of the two faces' weights at each mask vertex; measured 9e-8";
+  EXPECT_LT(worst_b, 1e-4f) << "joint b: only the second face weights it, half its weight; measured 7e-8";
+  const std::vector<glm::vec3> joints = recreate_joints(m, m.positions, mask_size(m));
+  for (size_t j = 0; j < joints.size(); ++j)
+    EXPECT_LT(glm::length(joints[j] - 0.5f * (joints_first[j] + joints_second[j])), 1e-5f)
+        << "joint " << m.joint_names[j]
+        << ": the mean of the two faces' joints in the first face's frame; measured at most 4.4e-7";
+}
+
+TEST(BakeAverage, NoMoreFacesIsTheOneFaceBake) {
+  const SyntheticFace first = synthetic_face(1.0f, 0.3f, joints_first, glm::mat4(1.0f));
+  const Maskle base = bake_from_face(first.gold, first.markers, BakeOptions{}, "first.glb");
+  const Maskle m = bake_average(base, {}, fit_options_for(Method::maskle));
+  EXPECT_EQ(m.positions, base.positions) << "positions of the one-face bake";
+  EXPECT_EQ(m.weights, base.weights) << "weights of the one-face bake, to the bit";
+  EXPECT_EQ(m.faces, base.faces) << "faces of the one-face bake";
+  EXPECT_EQ(m.tongue, base.tongue) << "tongue of the one-face bake";
+  ASSERT_EQ(m.anchors.size(), base.anchors.size()) << "anchors of the one-face bake";
+  for (size_t j = 0; j < m.anchors.size(); ++j) {
+    EXPECT_EQ(m.anchors[j].triangle, base.anchors[j].triangle) << "anchor triangle of joint " << j;
+    EXPECT_EQ(m.anchors[j].barycentric, base.anchors[j].barycentric) << "anchor barycentric of joint " << j;
+    EXPECT_EQ(m.anchors[j].offset, base.anchors[j].offset) << "anchor offset of joint " << j;
+  }
+}
+
+TEST(BakeAverage, AFaceWithOtherJointsIsAnInputError) {
+  const SyntheticFace first = synthetic_face(1.0f, 0.3f, joints_first, glm::mat4(1.0f));
+  const Maskle base = bake_from_face(first.gold, first.markers, BakeOptions{}, "first.glb");
+  SyntheticFace second = synthetic_face(1.0f, 0.3f, joints_first, glm::mat4(1.0f));
+  second.gold.joint_names[2] = "c";
+  try {
+    bake_average(base, {bake_face(second, "second.glb")}, fit_options_for(Method::maskle));
+    ADD_FAILURE() << "averaged a face whose joints are not the first face's";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::input) << "other joints are an input error";
+    EXPECT_EQ(e.file(), "second.glb") << "the error names the face with the other joints";
+    EXPECT_EQ(e.field(), "skins") << "the error names the skins field";
   }
 }
 

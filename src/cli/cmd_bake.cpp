@@ -1,5 +1,8 @@
 // maskle bake: a Maskle from an already rigged hero face.
 #include <cstdio>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "cli.h"
 #include "maskle/bake.h"
@@ -12,35 +15,59 @@ namespace maskle::cli {
 namespace {
 
 struct BakeArgs {
-  std::string gold, markers, maskle, output, name = BakeOptions{}.name, method = "maskle";
+  std::vector<std::string> golds, markers;  // paired by order
+  std::string maskle, output, name = BakeOptions{}.name, method = "maskle";
   int margin = BakeOptions{}.margin_rings;
   bool verbose = false;
 };
 
+// A gold's mesh as the fit reads it (world space, normals); the skin must be on its largest mesh.
+TriMesh fit_mesh(const SkinnedMesh& gold, const std::string& file, const char* why) {
+  FaceScene scene = load_face(file);
+  if (scene.mesh.positions.size() != gold.mesh.positions.size())
+    throw input_error(file, "meshes", std::string("the skinned mesh is not the largest triangle mesh; cannot ") + why);
+  return std::move(scene.mesh);
+}
+
 int run_bake(const BakeArgs& a) {
-  if (same_file(a.gold, a.output)) throw Error(ExitCode::usage, a.output, "--output", "the output path is the input");
-  SkinnedMesh gold = load_skinned(a.gold);
-  MarkerIndices markers = load_markers(a.markers, uint32_t(gold.mesh.positions.size()));
+  if (a.golds.size() != a.markers.size())
+    throw Error(ExitCode::usage, "", a.golds.size() < a.markers.size() ? "--gold" : "--markers",
+                "--gold and -m/--markers come in pairs: " + std::to_string(a.golds.size()) + " --gold, " +
+                    std::to_string(a.markers.size()) + " --markers");
+  for (size_t i = 0; i < a.golds.size(); ++i)
+    if (same_file(a.golds[i], a.output) || same_file(a.markers[i], a.output))
+      throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs");
+  const FitOptions fit_options = fit_options_for(a.method == "paper" ? Method::paper : Method::maskle);
+  SkinnedMesh gold = load_skinned(a.golds[0]);
+  MarkerIndices markers = load_markers(a.markers[0], uint32_t(gold.mesh.positions.size()));
+  // The other faces are read before the first is baked: a bad input fails before any fitting.
+  std::vector<BakeFace> more;
+  for (size_t i = 1; i < a.golds.size(); ++i) {
+    BakeFace f;
+    f.file = a.golds[i];
+    f.gold = load_skinned(f.file);
+    f.markers = load_markers(a.markers[i], uint32_t(f.gold.mesh.positions.size()));
+    f.face = fit_mesh(f.gold, f.file, "bake from several faces");
+    more.push_back(std::move(f));
+  }
   Maskle m;
   if (a.maskle.empty()) {
     BakeOptions o;
     o.margin_rings = a.margin;
     o.name = a.name;
-    m = bake_from_face(gold, markers, o, a.gold);
+    m = bake_from_face(gold, markers, o, a.golds[0]);
   } else {
-    FaceScene scene = load_face(a.gold);
-    if (scene.mesh.positions.size() != gold.mesh.positions.size())
-      throw input_error(a.gold, "meshes",
-                        "the skinned mesh is not the largest triangle mesh; cannot bake onto a template");
+    const TriMesh face = fit_mesh(gold, a.golds[0], "bake onto a template");
     Maskle templ = load_maskle(a.maskle);
-    m = bake_onto_template(gold, scene.mesh, markers, templ,
-                           fit_options_for(a.method == "paper" ? Method::paper : Method::maskle), a.gold);
+    m = bake_onto_template(gold, face, markers, templ, fit_options, a.golds[0]);
     if (a.name != BakeOptions{}.name) m.name = a.name;
   }
+  m = bake_average(m, more, fit_options);
   write_maskle(m, a.output);
   if (a.verbose)
-    std::fprintf(stderr, "bake: %u vertices, %zu faces, %u joints, %zu tongue vertices -> %s\n", m.vertex_count(),
-                 m.faces.size(), m.joint_count(), m.tongue.size(), a.output.c_str());
+    std::fprintf(stderr, "bake: %zu face%s, %u vertices, %zu faces, %u joints, %zu tongue vertices -> %s\n",
+                 a.golds.size(), a.golds.size() == 1 ? "" : "s", m.vertex_count(), m.faces.size(), m.joint_count(),
+                 m.tongue.size(), a.output.c_str());
   return 0;
 }
 
@@ -49,10 +76,21 @@ int run_bake(const BakeArgs& a) {
 Command add_bake(CLI::App& root) {
   auto args = std::make_shared<BakeArgs>();
   CLI::App* c = root.add_subcommand("bake", "Bake a Maskle from a rigged hero face (its weights and joints)");
-  c->add_option("--gold", args->gold, "Rigged face (.glb/.gltf) whose skin is the rig to carry")->required();
-  c->add_option("-m,--markers", args->markers, "Markers JSON of that face")->required();
+  c->add_option("--gold", args->golds,
+                "Rigged face (.glb/.gltf) whose skin is the rig to carry; repeatable, paired with -m by order: the "
+                "mask is the first face's, the weights and joints the mean over the faces")
+      ->required()
+      ->expected(1)
+      ->allow_extra_args(false)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  c->add_option("-m,--markers", args->markers, "Markers JSON of that face; one per --gold, in the same order")
+      ->required()
+      ->expected(1)
+      ->allow_extra_args(false)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
   c->add_option("--maskle", args->maskle, "Template Maskle to fit and bake onto; default: cut the mask from the face");
-  c->add_option("--method", args->method, "Fit method for the template: maskle or paper")
+  c->add_option("--method", args->method,
+                "Fit method for the template and for fitting the other faces: maskle or paper")
       ->check(CLI::IsMember({"maskle", "paper"}));
   c->add_option("--margin", args->margin, "Rings of neighbours around the weighted region (cut mode)")
       ->check(CLI::Range(0, 20));

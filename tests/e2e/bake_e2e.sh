@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# End-to-end tests of `maskle bake` with several faces (--gold/-m pairs repeated) on the bundled
+# examples: one pair is the shipped default Maskle's recipe, byte for byte; two pairs average the
+# faces; unequal counts and a face with other joints are refused with one line, nothing written.
+# Usage: bake_e2e.sh MASKLE_BINARY PROJECT_ROOT
+set -uo pipefail
+source "$(dirname "$0")/lib.sh"
+ex=$root/examples/mh_neutral
+car=$root/examples/mh_caricature
+reparent=$(dirname "$bin")/maskle-reparent
+
+# --- one pair: the recipe of maskles/default.glb (maskles/README.md) gives its bytes
+expect 0 "bake from one face" "" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" --name makehuman7 -o "$tmp/one.glb"
+if [ -x "$reparent" ]; then
+  "$reparent" "$tmp/one.glb" "$tmp/one.glb" lower_lip jaw >/dev/null 2>"$tmp/err" || fail "maskle-reparent: $(cat "$tmp/err")"
+  cmp -s "$tmp/one.glb" "$root/maskles/default.glb" && pass "one face: maskles/default.glb byte for byte" ||
+    fail "one face: differs from maskles/default.glb"
+else
+  echo "skip the default.glb recipe: no $reparent (build the maskle-reparent target)"
+fi
+
+# --- two pairs: the mask is the first face's, the weights the mean of both faces
+expect 0 "bake from two faces" "bake: 2 faces" -- "$bin" bake -v --gold "$ex/gold.glb" -m "$ex/markers.json" \
+  --gold "$car/gold.glb" -m "$car/markers.json" -o "$tmp/two.glb"
+cmp -s "$tmp/two.glb" "$tmp/one.glb" && fail "two faces: the second face changed nothing" || pass "two faces: the second face is in the bake"
+expect 0 "bake from the same two faces again" "" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" \
+  --gold "$car/gold.glb" -m "$car/markers.json" -o "$tmp/two_again.glb"
+cmp -s "$tmp/two.glb" "$tmp/two_again.glb" && pass "two faces: the same bytes on a second run" || fail "two faces: not deterministic"
+if validate "$tmp/two.glb" >"$tmp/val" 2>&1; then pass "validator: the two-face Maskle, 0 errors 0 warnings"; else fail "validator: $(cat "$tmp/val")"; fi
+# The second face was baked into the Maskle: it rigs that face closer to its gold than the one-face Maskle.
+for n in one two; do
+  "$bin" fit -i "$car/face.glb" -m "$car/markers.json" --maskle "$tmp/$n.glb" -o "$tmp/fit_$n.glb" -q 2>"$tmp/err" &&
+    "$bin" compare --gold "$car/gold.glb" --result "$tmp/fit_$n.glb" --json >"$tmp/score_$n.json" 2>>"$tmp/err" ||
+    fail "fit + compare with the $n-face Maskle: $(cat "$tmp/err")"
+done
+node -e '
+const [one, two] = process.argv.slice(1).map((f) => JSON.parse(require("fs").readFileSync(f)).case_mean);
+if (!(two < one)) { console.error("two-face " + two + " % not below one-face " + one + " %"); process.exit(1); }' \
+  "$tmp/score_one.json" "$tmp/score_two.json" && pass "the two-face Maskle rigs its second face closer to the gold than the one-face Maskle" ||
+  fail "two-face vs one-face on the caricature"
+
+# --- refusals: exit 1 naming the option, exit 2 naming the file and field; no output
+expect 1 "two --gold, one --markers" "error: --markers: --gold and -m/--markers come in pairs: 2 --gold, 1 --markers" -- \
+  "$bin" bake --gold "$ex/gold.glb" --gold "$car/gold.glb" -m "$ex/markers.json" -o "$tmp/x.glb"
+expect 1 "one --gold, two --markers" "error: --gold: --gold and -m/--markers come in pairs: 1 --gold, 2 --markers" -- \
+  "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" -m "$car/markers.json" -o "$tmp/x.glb"
+expect 1 "usage: --gold takes one file per occurrence" "not expected" -- \
+  "$bin" bake --gold "$ex/gold.glb" "$car/gold.glb" -m "$ex/markers.json" -m "$car/markers.json" -o "$tmp/x.glb"
+expect 1 "the output is the second face" "--output" -- \
+  "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" --gold "$tmp/two.glb" -m "$car/markers.json" -o "$tmp/two.glb"
+node "$here/swap_joint_names.js" "$car/gold.glb" "$tmp/other_joints.glb" jaw chin
+expect 2 "a second face with other joints" "other_joints.glb: skins: the skin has no joint 'jaw'" -- \
+  "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" --gold "$tmp/other_joints.glb" -m "$car/markers.json" -o "$tmp/x.glb"
+
+[ "$fails" = 0 ] && echo "bake e2e: all passed" || echo "bake e2e: $fails failed"
+exit $((fails > 0))
