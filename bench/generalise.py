@@ -9,8 +9,8 @@ markers.json and gold.glb, it bakes a Maskle in cut mode
 
 and adds the shipped maskles/default.glb and maskles/bento_ruth2.glb as sources. With --multi it
 also bakes from several faces at once (`--gold G -m M` repeated): from all MakeHuman faces, and
-for each MakeHuman test face from all MakeHuman faces but that face and its near-copies (true
-leave-one-out). Every source Maskle fits every test face
+for each MakeHuman test face from all MakeHuman faces (or the --pool) but that face and its
+near-copies (true leave-one-out). Every source Maskle fits every test face
 
   maskle fit -i TEST/face.glb -m TEST/markers.json --maskle SRC.glb -o OUT.glb
 
@@ -62,6 +62,8 @@ def parse_args():
     p.add_argument("--extra-args", default="", help="extra options for every fit, one shell-quoted string")
     p.add_argument("--multi", action="store_true",
                    help="also bake from several faces: all MakeHuman faces, and leave-one-out per test face")
+    p.add_argument("--pool", default=None, metavar="A,B,...",
+                   help="--multi: the MakeHuman faces the multi-face bakes draw from (default: all mh_* cases)")
     p.add_argument("--no-single", action="store_true", help="skip the one-face bakes of every case")
     p.add_argument("-j", "--jobs", type=int, default=2, help="runs in parallel (default 2)")
     p.add_argument("--fit-threads", type=int, default=1, help="-j of each fit (default 1)")
@@ -161,19 +163,25 @@ def main():
         if os.path.isfile(path):
             sources.append({"label": label, "maskle": path, "from": None, "seen": seen, "tests": names})
     loo_rows = []
-    if args.multi and len(mh) >= 2:
-        all_mh = bake_order(mh)
-        sources.append({"label": "all MakeHuman faces", "from": all_mh, "seen": set(all_mh), "tests": names})
+    pool = mh if args.pool is None else [n for n in args.pool.split(",") if n]
+    unknown = [n for n in pool if n not in mh]
+    if unknown:
+        print("generalise.py: error: --pool: %s: not a MakeHuman case here" % ",".join(unknown), file=sys.stderr)
+        return 2
+    if args.multi and len(pool) >= 2:
+        all_mh = bake_order(pool)
+        sources.append({"label": "all MakeHuman faces" if len(pool) == len(mh) else "pool " + ",".join(all_mh),
+                        "from": all_mh, "seen": set(all_mh), "tests": names})
         # Leave-one-out: one bake per distinct set of excluded near-copies.
         by_excluded = {}
         for t in mh:
             ex = frozenset(head_group(t))
             by_excluded.setdefault(ex, []).append(t)
         for ex, tests in sorted(by_excluded.items(), key=lambda kv: sorted(kv[0])):
-            src = bake_order([n for n in mh if n not in ex])
+            src = bake_order([n for n in pool if n not in ex])
             if not src:
                 continue
-            s = {"label": "all MakeHuman but %s" % "/".join(sorted(ex)), "from": src, "seen": set(src),
+            s = {"label": ("all MakeHuman" if len(pool) == len(mh) else "pool") + " but %s" % "/".join(sorted(ex)), "from": src, "seen": set(src),
                  "tests": tests}
             sources.append(s)
             loo_rows.append(s)
