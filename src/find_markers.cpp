@@ -720,17 +720,22 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   glm::vec3 sym_o(0.0f), sym_n(1.0f, 0.0f, 0.0f);
   const glm::vec3 front = upper.rotation[2];
   const glm::vec3 up = upper.rotation[1];
+  // The region's triangles (for the slit's depth image) and edges (for the lip walk).
   std::vector<std::vector<uint32_t>> adjacent(region.size());
+  std::vector<glm::uvec3> region_triangles;
   {
     std::vector<uint32_t> index(nv, ~0u);
     for (uint32_t i = 0; i < region.size(); ++i) index[region[i]] = i;
-    for (const glm::uvec3& t : mesh.triangles)
+    for (const glm::uvec3& t : mesh.triangles) {
+      const glm::uvec3 r(index[t.x], index[t.y], index[t.z]);
+      if (r.x != ~0u && r.y != ~0u && r.z != ~0u) region_triangles.push_back(r);
       for (int e = 0; e < 3; ++e) {
-        const uint32_t a = index[t[e]], c = index[t[(e + 1) % 3]];
+        const uint32_t a = r[e], c = r[(e + 1) % 3];
         if (a == ~0u || c == ~0u) continue;
         adjacent[a].push_back(c);
         adjacent[c].push_back(a);
       }
+    }
   }
   for (int k : order) {
     const uint32_t l = maskle.landmarks[k];
@@ -794,15 +799,9 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
     const glm::vec3 left = glm::dot(sym_n, upper.rotation[0]) < 0.0f ? -sym_n : sym_n;
     const glm::vec3 upl = glm::normalize(up - glm::dot(up, left) * left);
     const glm::vec3 frontl = glm::cross(left, upl);
-    std::vector<uint32_t> index(nv, ~0u);
-    for (uint32_t i = 0; i < region.size(); ++i) index[region[i]] = i;
-    std::vector<glm::uvec3> tris;
-    for (const glm::uvec3& t : mesh.triangles)
-      if (index[t.x] != ~0u && index[t.y] != ~0u && index[t.z] != ~0u)
-        tris.emplace_back(index[t.x], index[t.y], index[t.z]);
     const glm::vec3 lips_u = out.points[upper_lip_bottom], lips_l = out.points[lower_lip_top];
     const SlitEnds ends =
-        slit_ends(rp, tris, 0.5f * (lips_u + lips_l), left, upl, frontl, E, glm::length(lips_u - lips_l));
+        slit_ends(rp, region_triangles, 0.5f * (lips_u + lips_l), left, upl, frontl, E, glm::length(lips_u - lips_l));
     for (int side = 0; side < 2; ++side) {
       const int k = side == 0 ? mouth_corner_left : mouth_corner_right;
       if (!ends.found[side] || glm::length(ends.point[side] - out.points[k]) > 0.15f * E) continue;
