@@ -567,12 +567,18 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
       }
     if (ncap == 0) continue;
     cap /= float(ncap);
-    glm::vec3 nose(0.0f, 0.0f, -std::numeric_limits<float>::infinity());
-    for (const glm::vec3& p : cp)
-      if (p.y > eye_y - 1.1f * S && p.y < eye_y + 0.1f * S && std::fabs(p.x - cap.x) < 1.0f * S && p.z > nose.z)
-        nose = p;
-    if (!std::isfinite(nose.z)) continue;
     for (const glm::mat3& r : seeds) {
+      // The nose tip: the most forward point, along the seed's front, of the band below the eyes.
+      const glm::vec3 front = r[2];
+      glm::vec3 nose(0.0f);
+      float most = -std::numeric_limits<float>::infinity();
+      for (const glm::vec3& p : cp)
+        if (p.y > eye_y - 1.1f * S && p.y < eye_y + 0.1f * S && std::fabs(p.x - cap.x) < 1.0f * S &&
+            glm::dot(p, front) > most) {
+          most = glm::dot(p, front);
+          nose = p;
+        }
+      if (!std::isfinite(most)) continue;
       Pose p;
       p.scale = S / St;
       p.rotation = r;
