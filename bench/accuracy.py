@@ -8,7 +8,8 @@ example (examples/*/ with face.glb, markers.json, gold.glb) it runs `maskle fit`
   (a) maskle   : the default method with the default Maskle (maskles/default.glb); Bento cases
                  (name starting with "bento") use maskles/bento_ruth2.glb (n/a when missing);
   (b) paper    : --method paper --maskle maskles/paper.glb (the paper-faithful pipeline);
-  (c) envelope : --transfer envelope with the same Maskle (same bones) as (a);
+  (c) envelope : --transfer envelope --smooth 0 with the same Maskle (same bones) as (a) (no
+                 smoothing even where the Maskle carries some, extras.maskle.fit);
 
 scores every output with `maskle compare --gold CASE/gold.glb --result OUT --json` and prints a
 Markdown table like the paper's Table 1, the MakeHuman average row (cases named mh_*; the
@@ -229,7 +230,9 @@ def main():
                 if maskle is None:
                     skipped[(name, v)] = "no %s" % os.path.relpath(args.bento_maskle, PROJECT)
                     continue
-                t["fit_args"] = ["--transfer", "envelope", "--maskle", maskle] + extra
+                # The baseline unsmoothed, whatever smoothing the Maskle carries (unless --extra-args sets it).
+                smooth = [] if "--smooth" in extra else ["--smooth", "0"]
+                t["fit_args"] = ["--transfer", "envelope"] + smooth + ["--maskle", maskle] + extra
             tasks.append(t)
     # biggest faces first, for a better balance of the parallel runs
     size = {d: os.path.getsize(os.path.join(d, "face.glb")) for _, d, _ in cases}

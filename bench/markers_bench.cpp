@@ -1,7 +1,11 @@
 // markers_bench: the automatic marker search (find_markers.h) against the given markers.
 //
 //   maskle_markers_bench [--cases DIR] [--maskles DIR] [--extra DIR]... [--no-fit] [--no-variants]
-//                        [--only NAME]...
+//                        [--only NAME]... [--own-template]
+//
+// The search uses the default Maskle as template on every face; --own-template searches the
+// Bento heads (names starting with "bento") with maskles/bento_ruth2.glb, as `maskle fit --maskle
+// maskles/bento_ruth2.glb` without -m does.
 //
 // For every case DIR/<name>/ (face.glb + markers.json, and gold.glb for the fit columns) and for
 // each of its variants (rot: vertices rotated by 15/-10/12 degrees about x/y/z; cm: scaled x100
@@ -57,7 +61,7 @@ void apply(const Variant& v, TriMesh& m) {
 
 double fit_score(const FaceScene& face, const MarkerIndices& mk, const Maskle& maskle, const SkinnedMesh& gold,
                  const std::string& gold_file) {
-  FitOptions o = fit_options_for(Method::maskle);
+  const FitOptions o = with_maskle_settings(fit_options_for(Method::maskle), maskle);
   FitResult r = fit_face(face.mesh, face.path, mk, maskle, o);
   return compare_skins(gold, skinned_mesh(face.mesh, r.rig), gold_file, "result").mean_percent;
 }
@@ -69,7 +73,7 @@ int main(int argc, char** argv) {
   std::string cases = std::string(bench_env ? bench_env : MASKLE_SOURCE_DIR "/../shared/bench") + "/cases";
   std::string maskles = MASKLE_SOURCE_DIR "/maskles";
   std::vector<std::string> extra, only;
-  bool fit = true, variants = true, dump = false;
+  bool fit = true, variants = true, dump = false, own_template = false;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--cases" && i + 1 < argc)
@@ -86,15 +90,19 @@ int main(int argc, char** argv) {
       variants = false;
     else if (a == "--dump")
       dump = true;
+    else if (a == "--own-template")
+      own_template = true;
     else {
       std::fprintf(stderr,
                    "usage: %s [--cases DIR] [--maskles DIR] [--extra DIR]... [--only NAME]... [--no-fit] "
-                   "[--no-variants] [--dump]\n",
+                   "[--no-variants] [--dump] [--own-template]\n",
                    argv[0]);
       return 1;
     }
   }
   const Maskle templ = load_maskle(maskles + "/default.glb");
+  // --own-template: Bento heads searched with the Bento Maskle, as `maskle fit --maskle` does.
+  const Maskle bento_templ = own_template ? load_maskle(maskles + "/bento_ruth2.glb") : Maskle{};
   std::vector<std::string> dirs;
   if (!cases.empty() && fs::exists(cases))
     for (const auto& e : fs::directory_iterator(cases))
@@ -132,7 +140,7 @@ int main(int argc, char** argv) {
       MarkerSearch ms;
       const auto t0 = std::chrono::steady_clock::now();
       try {
-        ms = find_markers(face.mesh, templ, face.path);
+        ms = find_markers(face.mesh, own_template && bento ? bento_templ : templ, face.path);
       } catch (const Error& e) {
         std::printf("| %s | %zu | refused: %s |\n", label.c_str(), face.mesh.positions.size(), e.what());
         std::fflush(stdout);

@@ -32,6 +32,11 @@ FitOptions fit_options_for(Method method) {
   return o;
 }
 
+FitOptions with_maskle_settings(FitOptions options, const Maskle& maskle) {
+  if (maskle.fit.smooth) options.smooth.iterations = *maskle.fit.smooth;
+  return options;
+}
+
 StageTimer::StageTimer(std::vector<StageReport>& out, const Progress& progress, const std::string& name)
     : out_(out), progress_(progress), start_(std::chrono::steady_clock::now()) {
   report_.name = name;

@@ -107,3 +107,18 @@ TEST(Fit, ResultsDoNotDependOnTheThreadCount) {
   }
   EXPECT_TRUE(one == two) << "bit-identical weights with 1 and 2 threads";
 }
+
+// The settings a Maskle carries sit between the method's defaults and the caller's overrides.
+TEST(Fit, MaskleSettingsOverTheMethodsDefaults) {
+  Maskle m;
+  EXPECT_EQ(with_maskle_settings(fit_options_for(Method::maskle), m).smooth.iterations,
+            fit_options_for(Method::maskle).smooth.iterations)
+      << "no setting: the method's default";
+  m.fit.smooth = 15;
+  EXPECT_EQ(with_maskle_settings(fit_options_for(Method::maskle), m).smooth.iterations, 15);
+  EXPECT_EQ(with_maskle_settings(fit_options_for(Method::paper), m).smooth.iterations, 15)
+      << "the Maskle's setting over the paper method's two iterations too";
+  FitOptions o = fit_options_for(Method::paper);
+  o.transfer_options.max_distance = 0.5f;
+  EXPECT_EQ(with_maskle_settings(o, m).transfer_options.max_distance, 0.5f) << "other settings untouched";
+}

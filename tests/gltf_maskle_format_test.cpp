@@ -130,5 +130,43 @@ TEST(GltfIo, MaskleErrors) {
   EXPECT_EQ(e.field(), "extras.maskle") << e.what();
 }
 
+// The fit settings a Maskle carries (extras.maskle.fit): written only when set, read back, and a
+// bad value or an unknown setting is an input error naming its field.
+TEST(GltfIo, MaskleFitSettings) {
+  Maskle m = test_maskle();
+  write_maskle(m, tmp_path("mask_fit.gltf"));
+  json doc = json::parse(read_file(tmp_path("mask_fit.gltf")));
+  EXPECT_FALSE(doc["nodes"][0]["extras"]["maskle"].contains("fit")) << "no settings, no key";
+  EXPECT_FALSE(load_maskle(tmp_path("mask_fit.gltf")).fit.smooth.has_value());
+  m.fit.smooth = 15;
+  for (const std::string name : {"mask_fit.glb", "mask_fit.gltf"}) {
+    write_maskle(m, tmp_path(name));
+    const Maskle r = load_maskle(tmp_path(name));
+    ASSERT_TRUE(r.fit.smooth.has_value()) << name;
+    EXPECT_EQ(*r.fit.smooth, 15) << name;
+    EXPECT_VALID(tmp_path(name));
+  }
+  doc = json::parse(read_file(tmp_path("mask_fit.gltf")));
+  EXPECT_EQ(doc["nodes"][0]["extras"]["maskle"]["fit"], json({{"smooth", 15}}));
+  for (const json& bad : {json(-1), json(1001), json(2.5), json("15"), json(true)}) {
+    json broken = doc;
+    broken["nodes"][0]["extras"]["maskle"]["fit"]["smooth"] = bad;
+    write_file_atomic(tmp_path("mask_fit_bad.gltf"), broken.dump());
+    const Error e = error_of([&] { load_maskle(tmp_path("mask_fit_bad.gltf")); }, "smooth " + bad.dump());
+    EXPECT_EQ(e.code(), ExitCode::input) << e.what();
+    EXPECT_EQ(e.field(), "extras.maskle.fit.smooth") << e.what();
+  }
+  json broken = doc;
+  broken["nodes"][0]["extras"]["maskle"]["fit"]["iterations"] = 3;
+  write_file_atomic(tmp_path("mask_fit_bad.gltf"), broken.dump());
+  Error e = error_of([&] { load_maskle(tmp_path("mask_fit_bad.gltf")); }, "unknown setting");
+  EXPECT_EQ(e.field(), "extras.maskle.fit.iterations") << e.what();
+  broken = doc;
+  broken["nodes"][0]["extras"]["maskle"]["fit"] = json::array({15});
+  write_file_atomic(tmp_path("mask_fit_bad.gltf"), broken.dump());
+  e = error_of([&] { load_maskle(tmp_path("mask_fit_bad.gltf")); }, "fit not an object");
+  EXPECT_EQ(e.field(), "extras.maskle.fit") << e.what();
+}
+
 }  // namespace
 }  // namespace maskle::gltf_test

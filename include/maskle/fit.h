@@ -53,6 +53,10 @@ struct FitOptions {
 // override single settings.
 FitOptions fit_options_for(Method method);
 
+// `options` with the settings `maskle` carries (Maskle::fit) applied: the step between the
+// method's defaults and the caller's own overrides.
+FitOptions with_maskle_settings(FitOptions options, const Maskle& maskle);
+
 // One pipeline stage as reported by -v and --report.
 struct StageReport {
   std::string name;

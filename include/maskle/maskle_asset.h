@@ -3,6 +3,7 @@
 // Stored as glTF with the maskle data in extras (docs/formats.md).
 #pragma once
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,12 @@ struct JointAnchor {
   glm::vec3 offset{0.0f};          // (e1, e2, e3) components / size
 };
 
+// The fit settings a Maskle is meant to be used with (extras.maskle.fit). Each one unset means the
+// method's default; a setting given on the command line (or to the library) overrides them.
+struct MaskleFitSettings {
+  std::optional<int> smooth;  // weight smoothing iterations (SmoothOptions::iterations), 0..1000
+};
+
 struct Maskle {
   std::string name;
   std::vector<glm::vec3> positions;          // #V, the mask's own frame (face looks +Z, left +X, up +Y)
@@ -33,6 +40,7 @@ struct Maskle {
   MarkerIndices landmarks{};                 // the ten landmark vertices, in Marker order
   std::vector<uint32_t> tongue;              // tongue vertices: the part aimed into the mouth slit
   std::vector<JointAnchor> anchors;          // #J
+  MaskleFitSettings fit;                     // settings the fit should use with this Maskle
 
   uint32_t vertex_count() const { return static_cast<uint32_t>(positions.size()); }
   uint32_t joint_count() const { return static_cast<uint32_t>(joint_names.size()); }

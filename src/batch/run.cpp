@@ -103,7 +103,7 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
         item.found_markers = markers;
         item.stages.emplace_back("markers", seconds_since(ts));
       }
-      FitResult r = fit_face(face.mesh, face.path, markers, *maskle, fit_options);
+      FitResult r = fit_face(face.mesh, face.path, markers, *maskle, with_maskle_settings(fit_options, *maskle));
       for (const StageReport& s : r.stages) item.stages.emplace_back(s.name, s.seconds);
       item.warnings.insert(item.warnings.end(), r.warnings.begin(), r.warnings.end());
       auto tw = std::chrono::steady_clock::now();

@@ -18,6 +18,7 @@ struct BakeArgs {
   std::vector<std::string> golds, markers;  // paired by order
   std::string maskle, output, name = BakeOptions{}.name, method = "maskle";
   int margin = BakeOptions{}.margin_rings;
+  int fit_smooth = -1;  // -1: the Maskle carries no smoothing setting
   bool verbose = false;
 };
 
@@ -63,6 +64,7 @@ int run_bake(const BakeArgs& a) {
     if (a.name != BakeOptions{}.name) m.name = a.name;
   }
   m = bake_average(m, more, fit_options);
+  if (a.fit_smooth >= 0) m.fit.smooth = a.fit_smooth;
   write_maskle(m, a.output);
   if (a.verbose)
     std::fprintf(stderr, "bake: %zu face%s, %u vertices, %zu faces, %u joints, %zu tongue vertices -> %s\n",
@@ -95,6 +97,10 @@ Command add_bake(CLI::App& root) {
   c->add_option("--margin", args->margin, "Rings of neighbours around the weighted region (cut mode)")
       ->check(CLI::Range(0, 20));
   c->add_option("--name", args->name, "Name of the baked Maskle");
+  c->add_option("--fit-smooth", args->fit_smooth,
+                "Weight smoothing iterations the Maskle asks its fits for (stored in extras.maskle.fit; "
+                "a fit's --smooth overrides it)")
+      ->check(CLI::Range(0, 1000));
   c->add_option("-o,--output", args->output, "Baked Maskle (.glb/.gltf)")->required();
   c->add_flag("-v,--verbose", args->verbose, "Print what was baked");
   return {c, [args]() { return run_bake(*args); }};

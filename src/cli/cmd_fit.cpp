@@ -98,6 +98,8 @@ int run_fit(const FitArgs& a) {
     check_rig_write_options(face, maskle.joint_names, write_options);
     count_loaded(st, face, maskle);
   }
+  options = with_maskle_settings(options, maskle);
+  if (a.smooth >= 0) options.smooth.iterations = a.smooth;  // the command line overrides the Maskle's settings
   MarkerSearch search;
   if (a.markers.empty()) {
     search = search_markers(face.mesh, face.path, maskle, stages, progress);
@@ -203,8 +205,8 @@ Command add_fit(CLI::App& root) {
       ->check(CLI::IsMember({"rays", "envelope"}))
       ->group("Algorithm");
   c->add_option("--smooth", args->smooth,
-                "Weight smoothing iterations (default: " + number_text(d.smooth.iterations) +
-                    ", paper: " + number_text(paper.smooth.iterations) + ")")
+                "Weight smoothing iterations (default: the Maskle's own setting if it carries one, else " +
+                    number_text(d.smooth.iterations) + ", paper: " + number_text(paper.smooth.iterations) + ")")
       ->check(CLI::Range(0, 1000))
       ->group("Algorithm");
   c->add_option("--max-iterations", args->max_iterations,

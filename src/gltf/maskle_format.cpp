@@ -98,6 +98,19 @@ Maskle maskle_of_model(const Model& m, const std::string& path) {
     anchor.offset = vec3_of(member(a, "offset", path, field + ".offset"), path, field + ".offset");
     mk.anchors.push_back(anchor);
   }
+  if (x.contains("fit")) {
+    const json& fit = x["fit"];
+    if (!fit.is_object()) throw input_error(path, "extras.maskle.fit", "must be an object");
+    for (auto it = fit.begin(); it != fit.end(); ++it)
+      if (it.key() != "smooth")
+        throw input_error(path, "extras.maskle.fit." + it.key(), "is not a fit setting a Maskle can carry (smooth)");
+    if (fit.contains("smooth")) {
+      const json& v = fit["smooth"];
+      if (!v.is_number_integer() || v.get<int64_t>() < 0 || v.get<int64_t>() > 1000)
+        throw input_error(path, "extras.maskle.fit.smooth", "must be an integer 0..1000");
+      mk.fit.smooth = v.get<int>();
+    }
+  }
   validate_maskle(mk, path);
   return mk;
 }
@@ -165,6 +178,7 @@ void write_maskle(const Maskle& mk, const std::string& path) {
                                        {"barycentric", {a.barycentric.x, a.barycentric.y, a.barycentric.z}},
                                        {"offset", {a.offset.x, a.offset.y, a.offset.z}}};
   }
+  if (mk.fit.smooth) x["fit"]["smooth"] = *mk.fit.smooth;
   tinygltf::Node mask_node;
   mask_node.name = mk.name;
   mask_node.mesh = 0;

@@ -233,7 +233,7 @@ std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_a
   const std::string input = path_arg(face_arg, "face");
   const MarkersArg markers_in = markers_arg(markers_arg_in);
   const std::string maskle_path = maskle_arg(maskle_arg_in);
-  const FitOptions options = options_for(method, transfer, smooth, force);
+  FitOptions options = options_for(method, transfer, smooth, force);
   check_threads(threads);
   if (mesh_name && node_name) throw Error(ExitCode::usage, "", "node", "give mesh or node, not both");
   auto rig = std::make_shared<Rig>();
@@ -262,6 +262,8 @@ std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_a
     rig->header.markers = header_markers(markers_in);
     rig->header.maskle = maskle_path;
     rig->header.output = nullptr;
+    options = with_maskle_settings(options, maskle);
+    if (smooth) options.smooth.iterations = *smooth;  // an argument given overrides the Maskle's settings
     rig->settings = cli::settings_json(method, transfer, threads, options);
     finish_fit(*rig, face.path, maskle, markers_in.kind == MarkersArg::search, options);
     rig->seconds = seconds_since(t0);
@@ -330,7 +332,7 @@ std::shared_ptr<Rig> fit_arrays(const py::object& positions, const py::object& t
                                 std::optional<int> smooth, bool force) {
   const MarkersArg markers_in = markers_arg(markers_arg_in);
   const std::string maskle_path = maskle_arg(maskle_arg_in);
-  const FitOptions options = options_for(method, transfer, smooth, force);
+  FitOptions options = options_for(method, transfer, smooth, force);
   check_threads(threads);
   auto rig = std::make_shared<Rig>();
   rig->mesh = mesh_from_arrays(positions, triangles);
@@ -355,6 +357,8 @@ std::shared_ptr<Rig> fit_arrays(const py::object& positions, const py::object& t
     rig->header.markers = header_markers(markers_in);
     rig->header.maskle = maskle_path;
     rig->header.output = nullptr;
+    options = with_maskle_settings(options, maskle);
+    if (smooth) options.smooth.iterations = *smooth;  // an argument given overrides the Maskle's settings
     rig->settings = cli::settings_json(method, transfer, threads, options);
     finish_fit(*rig, "arrays", maskle, markers_in.kind == MarkersArg::search, options);
     rig->seconds = seconds_since(t0);

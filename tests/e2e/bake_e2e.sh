@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end tests of `maskle bake` with several faces (--gold/-m pairs repeated) on the bundled
 # examples: one pair is the shipped default Maskle's recipe, byte for byte; two pairs average the
-# faces; unequal counts and a face with other joints are refused with one line, nothing written.
+# faces; a fit setting the Maskle carries (--fit-smooth) is used and overridable; unequal counts
+# and a face with other joints are refused with one line, nothing written.
 # Usage: bake_e2e.sh MASKLE_BINARY PROJECT_ROOT
 set -uo pipefail
 source "$(dirname "$0")/lib.sh"
@@ -38,6 +39,33 @@ const [one, two] = process.argv.slice(1).map((f) => JSON.parse(require("fs").rea
 if (!(two < one)) { console.error("two-face " + two + " % not below one-face " + one + " %"); process.exit(1); }' \
   "$tmp/score_one.json" "$tmp/score_two.json" && pass "the two-face Maskle rigs its second face closer to the gold than the one-face Maskle" ||
   fail "two-face vs one-face on the caricature"
+
+# --- fit settings carried by the Maskle (--fit-smooth -> extras.maskle.fit.smooth): a fit with that
+# Maskle smooths as told, a fit's --smooth overrides it, and the report says what was used
+expect 0 "bake carrying smoothing 3" "" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" --name makehuman7 \
+  --fit-smooth 3 -o "$tmp/smooth3.glb"
+expect 0 "the same bake carrying nothing" "" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" --name makehuman7 \
+  -o "$tmp/nosetting.glb"
+"$bin" fit -i "$car/face.glb" -m "$car/markers.json" --maskle "$tmp/smooth3.glb" -o "$tmp/carried.glb" -q \
+  --report "$tmp/carried.json" 2>"$tmp/err" || fail "fit with the carrying Maskle: $(cat "$tmp/err")"
+"$bin" fit -i "$car/face.glb" -m "$car/markers.json" --maskle "$tmp/nosetting.glb" --smooth 3 -o "$tmp/flag3.glb" -q 2>"$tmp/err" ||
+  fail "fit --smooth 3: $(cat "$tmp/err")"
+"$bin" fit -i "$car/face.glb" -m "$car/markers.json" --maskle "$tmp/smooth3.glb" --smooth 0 -o "$tmp/override0.glb" -q \
+  --report "$tmp/override0.json" 2>"$tmp/err" || fail "fit --smooth 0 with the carrying Maskle: $(cat "$tmp/err")"
+"$bin" fit -i "$car/face.glb" -m "$car/markers.json" --maskle "$tmp/nosetting.glb" -o "$tmp/plain.glb" -q 2>"$tmp/err" ||
+  fail "fit with the plain Maskle: $(cat "$tmp/err")"
+cmp -s "$tmp/carried.glb" "$tmp/flag3.glb" && pass "the carried smoothing gives the bytes of --smooth 3" ||
+  fail "the carried smoothing differs from --smooth 3"
+cmp -s "$tmp/override0.glb" "$tmp/plain.glb" && pass "--smooth 0 overrides the carried setting: the plain Maskle's bytes" ||
+  fail "--smooth 0 did not override the carried setting"
+cmp -s "$tmp/carried.glb" "$tmp/plain.glb" && fail "the carried smoothing changed nothing" || pass "the carried smoothing changes the rig"
+node -e '
+const [a, b] = process.argv.slice(1).map((f) => JSON.parse(require("fs").readFileSync(f)).settings.smoothing.iterations);
+if (a !== 3 || b !== 0) { console.error("report smoothing iterations " + a + " / " + b + ", expected 3 / 0"); process.exit(1); }' \
+  "$tmp/carried.json" "$tmp/override0.json" && pass "--report: smoothing iterations 3 carried, 0 overridden" ||
+  fail "--report smoothing iterations"
+expect 1 "--fit-smooth out of range" "--fit-smooth" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" \
+  --fit-smooth -2 -o "$tmp/x.glb"
 
 # --- refusals: exit 1 naming the option, exit 2 naming the file and field; no output
 expect 1 "two --gold, one --markers" "error: --markers: --gold and -m/--markers come in pairs: 2 --gold, 1 --markers" -- \

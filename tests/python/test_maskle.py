@@ -227,3 +227,24 @@ def test_output_error(neutral_rig, tmp_path):
     assert "\n" not in str(e.value)
     with pytest.raises(maskle.InputError):
         neutral_rig.save(NEUTRAL / "face.glb")
+
+
+def test_maskle_carried_smoothing_and_its_override(tmp_path):
+    # A Maskle baked with --fit-smooth 3 smooths its fits three times unless smooth= is given.
+    car = EXAMPLES[1]
+    cli("bake", "--gold", NEUTRAL / "gold.glb", "-m", NEUTRAL / "markers.json", "--fit-smooth", "3",
+        "-o", tmp_path / "smooth3.glb")
+    cli("bake", "--gold", NEUTRAL / "gold.glb", "-m", NEUTRAL / "markers.json", "-o", tmp_path / "plain.glb")
+    markers = str(car / "markers.json")
+    carried = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "smooth3.glb")
+    flagged = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "plain.glb", smooth=3)
+    overridden = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "smooth3.glb", smooth=0)
+    plain = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "plain.glb")
+    assert carried.report["settings"]["smoothing"]["iterations"] == 3
+    assert overridden.report["settings"]["smoothing"]["iterations"] == 0
+    assert np.array_equal(carried.weights, flagged.weights)
+    assert np.array_equal(overridden.weights, plain.weights)
+    assert not np.array_equal(carried.weights, plain.weights)
+    positions, triangles = read_glb_mesh(car / "face.glb")
+    arrays = maskle.fit_arrays(positions, triangles, markers=markers_of(car), maskle=tmp_path / "smooth3.glb")
+    assert arrays.report["settings"]["smoothing"]["iterations"] == 3
