@@ -119,6 +119,16 @@ const Example& neutral_example() {
   return e;
 }
 
+// The example face and its true markers moved by `warp` (normals recomputed).
+template <class Warp>
+Example warped_example(const Warp& warp) {
+  Example x = neutral_example();
+  for (glm::vec3& p : x.mesh.positions) p = warp(p);
+  x.mesh.normals = vertex_normals(x.mesh.positions, x.mesh.triangles);
+  for (int k = 0; k < marker_count; ++k) x.truth[k] = warp(x.truth[k]);
+  return x;
+}
+
 }  // namespace
 
 TEST(FindMarkers, MaskHeadInTheConvention) {
@@ -207,12 +217,8 @@ TEST(FindMarkers, WidenedMouthIsFound) {
     p.x = mouth.x + (p.x - mouth.x) * (1.0f + 0.35f * std::exp(-dy * dy));
     return p;
   };
-  TriMesh face = e.mesh;
-  for (glm::vec3& p : face.positions) p = widen(p);
-  face.normals = vertex_normals(face.positions, face.triangles);
-  MarkerPoints truth;
-  for (int k = 0; k < marker_count; ++k) truth[k] = widen(e.truth[k]);
-  expect_found(face, truth, 0.05f, "mh_neutral, mouth widened");
+  const Example w = warped_example(widen);
+  expect_found(w.mesh, w.truth, 0.05f, "mh_neutral, mouth widened");
 }
 
 // The example face with its left eye lifted by 0.1 S (a bump of radius 0.3 S): the line between
@@ -229,16 +235,12 @@ TEST(FindMarkers, LiftedEyeDoesNotTiltTheMidline) {
     p.y += A * std::exp(-glm::dot(d, d) / (r * r));
     return p;
   };
-  TriMesh face = e.mesh;
-  for (glm::vec3& p : face.positions) p = lift(p);
-  face.normals = vertex_normals(face.positions, face.triangles);
-  MarkerPoints truth;
-  for (int k = 0; k < marker_count; ++k) truth[k] = lift(e.truth[k]);
-  expect_found(face, truth, 0.05f, "mh_neutral, left eye lifted");
-  const MarkerSearch s = find_markers(face, default_maskle(), "lifted eye");
-  const float eye = outer_eye_distance(truth);
+  const Example w = warped_example(lift);
+  expect_found(w.mesh, w.truth, 0.05f, "mh_neutral, left eye lifted");
+  const MarkerSearch s = find_markers(w.mesh, default_maskle(), "lifted eye");
+  const float eye = outer_eye_distance(w.truth);
   for (int k : {upper_lip_top, upper_lip_bottom, lower_lip_top, lower_lip_bottom})
-    EXPECT_LE(glm::length(s.points[k] - truth[k]), 0.02f * eye) << marker_names()[k];
+    EXPECT_LE(glm::length(s.points[k] - w.truth[k]), 0.02f * eye) << marker_names()[k];
 }
 
 // The MakeHuman faces of the bench data (skipped without it): every marker within 5% of the outer-eye
