@@ -260,8 +260,11 @@ struct SlitEnds {
 SlitEnds slit_ends(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3>& tris, const glm::vec3& centre,
                    const glm::vec3& left, const glm::vec3& up, const glm::vec3& front, float E, float gap) {
   SlitEnds out;
+  if (!(E > 0.0f) || !std::isfinite(E) || !std::isfinite(gap)) return out;
   const float h = 0.004f * E;
-  const int nx = 301, ny = 2 * int((0.25f * E + 0.5f * gap) / h) + 1;
+  // Rows: a quarter of E above and below the lips' opening; an opening wider than E (not a mouth
+  // the template fits) is cut there.
+  const int nx = 301, ny = 2 * int((0.25f * E + 0.5f * std::min(gap, E)) / h) + 1;
   const float x0 = -0.5f * float(nx - 1) * h, y0 = -0.5f * float(ny - 1) * h;
   const float none = -std::numeric_limits<float>::infinity();
   std::vector<float> Z(size_t(nx) * size_t(ny), none);
@@ -301,7 +304,7 @@ SlitEnds slit_ends(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3
       if (z == none) z = deepest;
     }
   }
-  const int win = std::max(1, int((0.06f * E + 0.5f * gap) / h));
+  const int win = std::max(1, int((0.06f * E + 0.5f * std::min(gap, E)) / h));
   const int mid = nx / 2;
   for (int side = 0; side < 2; ++side) {
     const int step = side == 0 ? 1 : -1;
