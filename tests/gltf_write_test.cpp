@@ -7,10 +7,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include <sys/stat.h>
+
+#include <tiny_gltf.h>
 
 #include "gltf_builder.h"
 
@@ -200,6 +203,29 @@ TEST(GltfIo, OutputIsDeterministic) {
   FaceScene again = load_face(in);
   write_rigged_face(again, rig, tmp_path("det3.glb"));
   EXPECT_EQ(read_file(tmp_path("det1.glb")), read_file(tmp_path("det3.glb"))) << "same bytes after a reload";
+}
+
+// The writer has tinygltf make the JSON chunk and streams buffer 0 itself: the file is the one
+// tinygltf's own GLB writer makes for the same document, with a BIN chunk of each length modulo
+// 4 and JSON that holds the text of a byteLength elsewhere (a node's extras).
+TEST(GltfIo, GlbEqualsTinygltfsOwnWriter) {
+  for (size_t tail = 0; tail < 4; ++tail) {
+    Gltf g;
+    json extras = {{"buffers", {{{"byteLength", 0}}}}, {"text", "\"buffers\":[{\"byteLength\":0}]"}};
+    g.mesh_node("face", {quad_primitive(g)}, {{"extras", extras}});
+    g.view(std::string(tail + 4, 'x'));  // the BIN chunk's length: 4-aligned + tail
+    const std::string in = tmp_path("tinygltf_in.glb"), out = tmp_path("tinygltf_out.glb");
+    g.write_glb(in);
+    write_unchanged(load_face(in), out);
+    tinygltf::TinyGLTF loader;
+    tinygltf::Model m;
+    std::string err, warn;
+    ASSERT_TRUE(loader.LoadBinaryFromFile(&m, &err, &warn, in)) << err;
+    std::ostringstream own;
+    ASSERT_TRUE(loader.WriteGltfSceneToStream(&m, own, false, true));
+    EXPECT_EQ(read_file(out), own.str()) << "BIN chunk of 4k + " << tail << " bytes";
+    EXPECT_VALID(out);
+  }
 }
 
 TEST(GltfIo, UnchangedWriteKeepsGeometry) {

@@ -247,20 +247,25 @@ struct Appender {
     return int(m.bufferViews.size() - 1);
   }
 
-  // Accessor over a new bufferView. Vertex attributes (ARRAY_BUFFER) get an explicit byteStride.
+  // Accessor over a new bufferView holding `count` elements from `elements`. Vertex attributes
+  // (ARRAY_BUFFER) get an explicit byteStride.
   template <typename T>
-  int accessor(const std::vector<T>& elements, int component_type, int type, int target, std::vector<double> min = {},
+  int accessor(const T* elements, size_t count, int component_type, int type, int target, std::vector<double> min = {},
                std::vector<double> max = {}) {
     tinygltf::Accessor a;
-    a.bufferView = view(elements.data(), elements.size() * sizeof(T), target,
-                        target == TINYGLTF_TARGET_ARRAY_BUFFER ? sizeof(T) : 0);
+    a.bufferView = view(elements, count * sizeof(T), target, target == TINYGLTF_TARGET_ARRAY_BUFFER ? sizeof(T) : 0);
     a.componentType = component_type;
-    a.count = elements.size();
+    a.count = count;
     a.type = type;
     a.minValues = std::move(min);
     a.maxValues = std::move(max);
     m.accessors.push_back(a);
     return int(m.accessors.size() - 1);
+  }
+  template <typename T>
+  int accessor(const std::vector<T>& elements, int component_type, int type, int target, std::vector<double> min = {},
+               std::vector<double> max = {}) {
+    return accessor(elements.data(), elements.size(), component_type, type, target, std::move(min), std::move(max));
   }
 
   int positions(const std::vector<glm::vec3>& p) {
@@ -289,21 +294,31 @@ struct Appender {
   }
 
   // JOINTS_n (UNSIGNED_BYTE up to 256 joints, else UNSIGNED_SHORT; never normalized) and WEIGHTS_n (FLOAT).
-  std::pair<int, int> influences(const std::vector<glm::u16vec4>& joints, const std::vector<glm::vec4>& weights,
+  // `count` vertices from `joints` and `weights`.
+  std::pair<int, int> influences(const glm::u16vec4* joints, const glm::vec4* weights, size_t count,
                                  size_t joint_count) {
     int j;
     if (joint_count <= 256) {
-      std::vector<glm::u8vec4> small(joints.begin(), joints.end());
+      std::vector<glm::u8vec4> small(joints, joints + count);
       j = accessor(small, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER);
     } else {
-      j = accessor(joints, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER);
+      j = accessor(joints, count, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4,
+                   TINYGLTF_TARGET_ARRAY_BUFFER);
     }
-    int w = accessor(weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER);
+    int w = accessor(weights, count, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER);
     return {j, w};
+  }
+  std::pair<int, int> influences(const std::vector<glm::u16vec4>& joints, const std::vector<glm::vec4>& weights,
+                                 size_t joint_count) {
+    return influences(joints.data(), weights.data(), joints.size(), joint_count);
   }
 };
 
 void write_model(Model model, const std::string& path);
+
+// A copy of `m` whose buffer 0 has room for `room` more bytes: appending that much to it does
+// not move the bytes it holds.
+Model copy_with_room(const Model& m, size_t room);
 
 // ---- rig_merge.cpp: adding the rig ----------------------------------------------------------------
 

@@ -224,19 +224,21 @@ std::vector<int> add_rig(Model& m, int scene_hint, const FaceScene& face, const 
   tinygltf::Mesh& mesh = m.meshes[size_t(mesh_index)];
   for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
     const uint32_t b = face.primitive_vertex_offsets[pi], e = face.primitive_vertex_offsets[pi + 1];
-    std::vector<glm::u16vec4> joints(rig.joints.begin() + b, rig.joints.begin() + e);
-    std::vector<glm::vec4> weights(rig.weights.begin() + b, rig.weights.begin() + e);
+    std::vector<glm::u16vec4> rigid_joints;
+    std::vector<glm::vec4> rigid_weights;
     if (b == e && position_accessor(mesh.primitives[pi]) >= 0) {
       // Read, not only counted: the reader checks the count against its bufferView (a points or
       // lines primitive was never read for the face).
       const size_t n = read_accessor(m, position_accessor(mesh.primitives[pi]), {TINYGLTF_TYPE_VEC3}, face.path).count;
-      joints.assign(n, glm::u16vec4(0));
-      weights.assign(n, glm::vec4(1, 0, 0, 0));
+      rigid_joints.assign(n, glm::u16vec4(0));
+      rigid_weights.assign(n, glm::vec4(1, 0, 0, 0));
     }
     std::map<std::string, int>& attrs = mesh.primitives[pi].attributes;
     for (auto it = attrs.begin(); it != attrs.end();)
       it = it->first.rfind("JOINTS_", 0) == 0 || it->first.rfind("WEIGHTS_", 0) == 0 ? attrs.erase(it) : std::next(it);
-    std::tie(attrs["JOINTS_0"], attrs["WEIGHTS_0"]) = add.influences(joints, weights, J);
+    std::tie(attrs["JOINTS_0"], attrs["WEIGHTS_0"]) =
+        b < e ? add.influences(rig.joints.data() + b, rig.weights.data() + b, e - b, J)
+              : add.influences(rigid_joints, rigid_weights, J);
   }
   return m.skins[size_t(skin)].joints;
 }
@@ -540,7 +542,12 @@ void write_rigged_face(const FaceScene& face, const FaceRig& rig, const std::str
 
 RigWriteReport write_rigged_face(const FaceScene& face, const FaceRig& rig, const std::string& path,
                                  const RigWriteOptions& options) {
-  Model m = face.document->model;
+  // Room in buffer 0 for what is appended, so that appending does not move the input's bytes: the
+  // influences (up to 8 + 16 bytes a vertex and set), the inverse bind matrices, and when the
+  // face's world matrix is baked in, its new positions, normals and tangents (40 bytes a vertex).
+  const size_t sets = face.skin >= 0 ? 2 : 1;
+  Model m = copy_with_room(face.document->model,
+                           face.mesh.positions.size() * (24 * sets + 40) + (rig.joint_names.size() + 256) * 64);
   RigWriteReport report;
   check_rig_write_options(face, rig.joint_names, options);
   std::vector<int> rig_nodes;

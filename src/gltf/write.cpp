@@ -1,9 +1,11 @@
 // Writing: the model is copied, all buffers are merged into buffer 0 (one BIN chunk for .glb, one
 // <stem>.bin for .gltf), images that came from a URI are embedded into bufferViews of that buffer
-// (so the output is self-contained wherever it is written, .glb or .gltf), and the bytes are
-// produced in memory and written with write_file_atomic. Images are never re-encoded.
+// (so the output is self-contained wherever it is written, .glb or .gltf), and the file is
+// streamed with write_file_atomic: tinygltf serialises the JSON, buffer 0's bytes go to the file
+// from the model itself. Images are never re-encoded.
 #include <algorithm>
 #include <cctype>
+#include <cstdint>
 #include <cstring>
 #include <limits>
 #include <ostream>
@@ -101,7 +103,107 @@ void drop_unwritable_bounds(Model& m) {
     }
 }
 
+// The GLB's JSON chunk content (4.4.3.2) as tinygltf's GLB writer makes it for `model` when
+// buffer 0 holds `bin_size` bytes, serialised with buffer 0 empty (its bytes are not copied).
+// tinygltf writes buffer 0's byteLength from its data: the JSON is made with 0 and with 1 byte,
+// and the one character where they differ is that byteLength.
+std::string glb_json(tinygltf::TinyGLTF& writer, Model& model, size_t bin_size, const std::string& path) {
+  auto serialised = [&] {
+    std::ostringstream glb;
+    if (!writer.WriteGltfSceneToStream(&model, glb, false, true))
+      throw Error(ExitCode::output, path, "", "cannot serialise the glTF model");
+    const std::string s = glb.str();
+    uint32_t length = 0;
+    if (s.size() >= 20) std::memcpy(&length, s.data() + 12, 4);
+    if (s.size() < 20 + size_t(length)) throw Error(ExitCode::output, path, "", "cannot serialise the glTF model");
+    std::string json = s.substr(20, length);
+    json.erase(json.find_last_not_of(' ') + 1);  // the chunk's padding
+    return json;
+  };
+  std::vector<unsigned char> bytes;
+  bytes.swap(model.buffers[0].data);
+  std::string empty = serialised();
+  model.buffers[0].data.assign(1, 0);
+  const std::string one = serialised();
+  model.buffers[0].data.swap(bytes);
+  size_t at = 0;
+  while (at < empty.size() && at < one.size() && empty[at] == one[at]) ++at;
+  if (empty.size() != one.size() || at == empty.size() || empty[at] != '0' || one[at] != '1' ||
+      empty.compare(at + 1, std::string::npos, one, at + 1, std::string::npos) != 0)
+    throw Error(ExitCode::output, path, "", "cannot serialise the glTF model (buffer 0's byteLength not found)");
+  return empty.replace(at, 1, std::to_string(bin_size));
+}
+
+void put_u32(std::ostream& out, uint64_t v) {
+  const unsigned char b[4] = {uint8_t(v), uint8_t(v >> 8), uint8_t(v >> 16), uint8_t(v >> 24)};
+  out.write(reinterpret_cast<const char*>(b), 4);
+}
+
+// A .glb (4.4) with the JSON chunk and, when buffer 0 has bytes, the BIN chunk; the layout of
+// tinygltf's GLB writer (JSON padded with spaces, BIN with zeros).
+void write_glb(tinygltf::TinyGLTF& writer, Model& model, const std::string& path) {
+  const std::vector<unsigned char>& bin = model.buffers[0].data;
+  const std::string json = glb_json(writer, model, bin.size(), path);
+  const size_t json_pad = (4 - json.size() % 4) % 4, bin_pad = (4 - bin.size() % 4) % 4;
+  const uint64_t length = 12 + 8 + json.size() + json_pad + (bin.empty() ? 0 : 8 + bin.size() + bin_pad);
+  if (length > std::numeric_limits<uint32_t>::max())
+    throw Error(ExitCode::output, path, "", "the model is too large for a .glb (over 4 GiB); write a .gltf");
+  write_file_atomic(path, [&](std::ostream& out) {
+    out.write("glTF", 4);
+    put_u32(out, 2);
+    put_u32(out, length);
+    put_u32(out, json.size() + json_pad);
+    out.write("JSON", 4);
+    out.write(json.data(), std::streamsize(json.size()));
+    out.write("    ", std::streamsize(json_pad));
+    if (bin.empty()) return;
+    put_u32(out, bin.size() + bin_pad);
+    out.write("BIN\0", 4);
+    out.write(reinterpret_cast<const char*>(bin.data()), std::streamsize(bin.size()));
+    out.write("\0\0\0", std::streamsize(bin_pad));
+  });
+}
+
 }  // namespace
+
+Model copy_with_room(const Model& m, size_t room) {
+  Model c;
+  c.accessors = m.accessors;
+  c.animations = m.animations;
+  c.bufferViews = m.bufferViews;
+  c.materials = m.materials;
+  c.meshes = m.meshes;
+  c.nodes = m.nodes;
+  c.textures = m.textures;
+  c.images = m.images;
+  c.skins = m.skins;
+  c.samplers = m.samplers;
+  c.cameras = m.cameras;
+  c.scenes = m.scenes;
+  c.lights = m.lights;
+  c.defaultScene = m.defaultScene;
+  c.extensionsUsed = m.extensionsUsed;
+  c.extensionsRequired = m.extensionsRequired;
+  c.asset = m.asset;
+  c.extras = m.extras;
+  c.extensions = m.extensions;
+  c.extras_json_string = m.extras_json_string;
+  c.extensions_json_string = m.extensions_json_string;
+  c.buffers.resize(m.buffers.size());
+  for (size_t b = 0; b < m.buffers.size(); ++b) {
+    const tinygltf::Buffer& from = m.buffers[b];
+    tinygltf::Buffer& to = c.buffers[b];
+    to.name = from.name;
+    if (b == 0) to.data.reserve(from.data.size() + room);
+    to.data.assign(from.data.begin(), from.data.end());
+    to.uri = from.uri;
+    to.extras = from.extras;
+    to.extensions = from.extensions;
+    to.extras_json_string = from.extras_json_string;
+    to.extensions_json_string = from.extensions_json_string;
+  }
+  return c;
+}
 
 // Serialises a model (buffers merged, images embedded) to `path`: .glb with one BIN chunk, or
 // .gltf with a <stem>.bin beside it. Both written atomically (the .bin first).
@@ -114,11 +216,8 @@ void write_model(Model model, const std::string& path) {
   drop_unwritable_bounds(model);
   tinygltf::TinyGLTF writer;
   writer.SetImageWriter(keep_image_uri, nullptr);
-  if (ext == ".glb") {  // streamed into the file: no copy of the output in memory
-    write_file_atomic(path, [&](std::ostream& out) {
-      if (!writer.WriteGltfSceneToStream(&model, out, false, true))
-        throw Error(ExitCode::output, path, "", "cannot serialise the glTF model");
-    });
+  if (ext == ".glb") {
+    write_glb(writer, model, path);
     return;
   }
   std::ostringstream out;
