@@ -228,6 +228,39 @@ TEST(GltfIo, GlbEqualsTinygltfsOwnWriter) {
   }
 }
 
+// A face without a skin gets its influences streamed after buffer 0 into a .glb (the weights,
+// and the joints with more than 256 joints, read from the rig when the file is written), and
+// appended to buffer 0 for a .gltf: the same buffer either way. A points primitive between the
+// face's primitives (rigid influences) puts pieces of its own between the rig's.
+TEST(GltfIo, StreamedSkinEqualsAppendedSkin) {
+  for (int children : {2, 299}) {
+    Gltf g;
+    json points = {{"attributes", {{"POSITION", g.positions(kQuad)}}}, {"mode", 0}};
+    g.mesh_node("face", {quad_primitive(g), points, quad_primitive(g)});
+    const std::string in = tmp_path("tail_in.glb"), glb = tmp_path("tail_out.glb"), gltf = tmp_path("tail_out.gltf");
+    g.write_glb(in);
+    const FaceScene f = load_face(in);
+    const FaceRig rig = test_rig(f, children);
+    write_rigged_face(f, rig, glb);
+    write_rigged_face(f, rig, gltf);
+    const std::string b = read_file(glb), bin = read_file(tmp_path("tail_out.bin"));
+    uint32_t json_length = 0, bin_length = 0;
+    std::memcpy(&json_length, b.data() + 12, 4);
+    std::memcpy(&bin_length, b.data() + 20 + json_length, 4);
+    const json from_glb = json::parse(b.substr(20, json_length));
+    json from_gltf = json::parse(read_file(gltf));
+    from_gltf["buffers"][0].erase("uri");
+    EXPECT_EQ(from_glb, from_gltf) << children + 1 << " joints: the same document";
+    EXPECT_EQ(b.substr(28 + json_length, bin.size()), bin) << children + 1 << " joints: the same buffer";
+    EXPECT_EQ(bin_length, (bin.size() + 3) / 4 * 4);
+    EXPECT_EQ(b.size(), 28 + json_length + bin_length);
+    EXPECT_EQ(
+        from_glb["accessors"][from_glb["meshes"][0]["primitives"][1]["attributes"]["JOINTS_0"].get<int>()]["count"], 4)
+        << "the points follow the root";
+    EXPECT_VALID(glb);
+  }
+}
+
 TEST(GltfIo, UnchangedWriteKeepsGeometry) {
   const std::string in = tmp_path("unchanged_in.glb");
   two_meshes().write_glb(in);

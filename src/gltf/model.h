@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <cstring>
 #include <initializer_list>
+#include <list>
 #include <string>
 #include <utility>
 #include <vector>
@@ -227,22 +228,47 @@ void read_face_geometry(const Model& m, FaceScene& face);
 
 // ---- write.cpp: appending data, serialisation ---------------------------------------------------
 
-// Appends bufferViews/accessors to buffer 0 (4-byte aligned, 3.6.2.4).
+// Bytes that belong at the end of buffer 0 but are not put there: write_model streams them after
+// buffer 0's own bytes (or appends them first where it cannot). Each piece starts 4-byte aligned,
+// where Appender would have put it.
+struct BufferTail {
+  struct Piece {
+    size_t offset;  // in buffer 0
+    const unsigned char* data;
+    size_t size;
+  };
+  std::vector<Piece> pieces;
+  std::list<std::vector<unsigned char>> kept;  // copies that pieces point into
+  size_t end(size_t buffer_bytes) const {
+    return pieces.empty() ? buffer_bytes : pieces.back().offset + pieces.back().size;
+  }
+};
+
+// Appends bufferViews/accessors to buffer 0 (4-byte aligned, 3.6.2.4). With a tail, nothing more
+// is put into buffer 0: the views' bytes go to the tail, copied, or `borrowed` (the caller keeps
+// them unchanged until the model is written).
 struct Appender {
   Model& m;
+  BufferTail* tail = nullptr;
 
-  int view(const void* data, size_t size, int target, size_t stride) {
+  int view(const void* data, size_t size, int target, size_t stride, bool borrowed = false) {
     if (m.buffers.empty()) m.buffers.emplace_back();
     std::vector<unsigned char>& buf = m.buffers[0].data;
-    buf.resize((buf.size() + 3) / 4 * 4, 0);
+    const unsigned char* p = static_cast<const unsigned char*>(data);
     tinygltf::BufferView bv;
     bv.buffer = 0;
-    bv.byteOffset = buf.size();
     bv.byteLength = size;
     bv.byteStride = stride;
     bv.target = target;
-    const unsigned char* p = static_cast<const unsigned char*>(data);
-    buf.insert(buf.end(), p, p + size);
+    if (tail) {
+      bv.byteOffset = (tail->end(buf.size()) + 3) / 4 * 4;
+      if (!borrowed) p = tail->kept.emplace_back(p, p + size).data();
+      tail->pieces.push_back({bv.byteOffset, p, size});
+    } else {
+      buf.resize((buf.size() + 3) / 4 * 4, 0);
+      bv.byteOffset = buf.size();
+      buf.insert(buf.end(), p, p + size);
+    }
     m.bufferViews.push_back(bv);
     return int(m.bufferViews.size() - 1);
   }
@@ -251,9 +277,10 @@ struct Appender {
   // (ARRAY_BUFFER) get an explicit byteStride.
   template <typename T>
   int accessor(const T* elements, size_t count, int component_type, int type, int target, std::vector<double> min = {},
-               std::vector<double> max = {}) {
+               std::vector<double> max = {}, bool borrowed = false) {
     tinygltf::Accessor a;
-    a.bufferView = view(elements, count * sizeof(T), target, target == TINYGLTF_TARGET_ARRAY_BUFFER ? sizeof(T) : 0);
+    a.bufferView =
+        view(elements, count * sizeof(T), target, target == TINYGLTF_TARGET_ARRAY_BUFFER ? sizeof(T) : 0, borrowed);
     a.componentType = component_type;
     a.count = count;
     a.type = type;
@@ -294,18 +321,19 @@ struct Appender {
   }
 
   // JOINTS_n (UNSIGNED_BYTE up to 256 joints, else UNSIGNED_SHORT; never normalized) and WEIGHTS_n (FLOAT).
-  // `count` vertices from `joints` and `weights`.
-  std::pair<int, int> influences(const glm::u16vec4* joints, const glm::vec4* weights, size_t count,
-                                 size_t joint_count) {
+  // `count` vertices from `joints` and `weights` (borrowed: see above).
+  std::pair<int, int> influences(const glm::u16vec4* joints, const glm::vec4* weights, size_t count, size_t joint_count,
+                                 bool borrowed = false) {
     int j;
     if (joint_count <= 256) {
       std::vector<glm::u8vec4> small(joints, joints + count);
       j = accessor(small, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER);
     } else {
       j = accessor(joints, count, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4,
-                   TINYGLTF_TARGET_ARRAY_BUFFER);
+                   TINYGLTF_TARGET_ARRAY_BUFFER, {}, {}, borrowed);
     }
-    int w = accessor(weights, count, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER);
+    int w = accessor(weights, count, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER,
+                     {}, {}, borrowed);
     return {j, w};
   }
   std::pair<int, int> influences(const std::vector<glm::u16vec4>& joints, const std::vector<glm::vec4>& weights,
@@ -314,7 +342,8 @@ struct Appender {
   }
 };
 
-void write_model(Model model, const std::string& path);
+// Serialises `model` with `tail` at the end of its buffer 0 (see write.cpp).
+void write_model(Model model, const std::string& path, const BufferTail& tail = {});
 
 // A copy of `m` whose buffer 0 has room for `room` more bytes: appending that much to it does
 // not move the bytes it holds.

@@ -189,7 +189,9 @@ int unshare_mesh(Model& m, int node, int mesh_index) {
 }
 
 // Returns the node of every rig joint.
-std::vector<int> add_rig(Model& m, int scene_hint, const FaceScene& face, const FaceRig& rig, const std::string& path) {
+// The face primitives' influences go to `tail`, borrowed from `rig`.
+std::vector<int> add_rig(Model& m, int scene_hint, const FaceScene& face, const FaceRig& rig, BufferTail& tail,
+                         const std::string& path) {
   check_rig(face, rig, m, path);
   if (m.scenes.empty()) {  // joints must live in a scene: make one from the parentless nodes
     tinygltf::Scene s;
@@ -217,7 +219,7 @@ std::vector<int> add_rig(Model& m, int scene_hint, const FaceScene& face, const 
   const int skin = add_skeleton(m, scene, rig.joint_names, rig.joint_parents, rig.joint_positions, face_world);
   m.nodes[size_t(node)].skin = skin;
   const size_t J = rig.joint_names.size();
-  Appender add{m};
+  Appender add{m, &tail};
 
   // JOINTS_0/WEIGHTS_0 on every primitive (3.7.3.3); a primitive that is not part of the face
   // (points, lines) follows the root joint rigidly. Older influence sets are removed.
@@ -237,7 +239,7 @@ std::vector<int> add_rig(Model& m, int scene_hint, const FaceScene& face, const 
     for (auto it = attrs.begin(); it != attrs.end();)
       it = it->first.rfind("JOINTS_", 0) == 0 || it->first.rfind("WEIGHTS_", 0) == 0 ? attrs.erase(it) : std::next(it);
     std::tie(attrs["JOINTS_0"], attrs["WEIGHTS_0"]) =
-        b < e ? add.influences(rig.joints.data() + b, rig.weights.data() + b, e - b, J)
+        b < e ? add.influences(rig.joints.data() + b, rig.weights.data() + b, e - b, J, true)
               : add.influences(rigid_joints, rigid_weights, J);
   }
   return m.skins[size_t(skin)].joints;
@@ -542,25 +544,27 @@ void write_rigged_face(const FaceScene& face, const FaceRig& rig, const std::str
 
 RigWriteReport write_rigged_face(const FaceScene& face, const FaceRig& rig, const std::string& path,
                                  const RigWriteOptions& options) {
-  // Room in buffer 0 for what is appended, so that appending does not move the input's bytes: the
-  // influences (up to 8 + 16 bytes a vertex and set), the inverse bind matrices, and when the
-  // face's world matrix is baked in, its new positions, normals and tangents (40 bytes a vertex).
-  const size_t sets = face.skin >= 0 ? 2 : 1;
+  // Room in buffer 0 for what is appended to it, so that appending does not move the input's
+  // bytes: the influences of a face with a skin (up to 8 + 16 bytes a vertex and set; a face
+  // without one gets them in a BufferTail), the inverse bind matrices, and when the face's world
+  // matrix is baked in, its new positions, normals and tangents (40 bytes a vertex).
+  const size_t sets = face.skin >= 0 ? 2 : 0;
   Model m = copy_with_room(face.document->model,
                            face.mesh.positions.size() * (24 * sets + 40) + (rig.joint_names.size() + 256) * 64);
   RigWriteReport report;
   check_rig_write_options(face, rig.joint_names, options);
+  BufferTail tail;
   std::vector<int> rig_nodes;
   if (face.skin >= 0) {
     rig_nodes = merge_rig(m, face, rig, options, report, path);
   } else {
-    rig_nodes = add_rig(m, face.document->scene, face, rig, path);
+    rig_nodes = add_rig(m, face.document->scene, face, rig, tail, path);
   }
   if (!options.bind.empty()) {
     if (m.scenes.empty()) throw Error(ExitCode::output, path, "rig", "the face scene does not match its document");
     bind_meshes(m, face.document->scene, face, rig, rig_nodes, options, path);
   }
-  write_model(std::move(m), path);
+  write_model(std::move(m), path, tail);
   return report;
 }
 

@@ -139,13 +139,15 @@ void put_u32(std::ostream& out, uint64_t v) {
   out.write(reinterpret_cast<const char*>(b), 4);
 }
 
-// A .glb (4.4) with the JSON chunk and, when buffer 0 has bytes, the BIN chunk; the layout of
-// tinygltf's GLB writer (JSON padded with spaces, BIN with zeros).
-void write_glb(tinygltf::TinyGLTF& writer, Model& model, const std::string& path) {
-  const std::vector<unsigned char>& bin = model.buffers[0].data;
-  const std::string json = glb_json(writer, model, bin.size(), path);
-  const size_t json_pad = (4 - json.size() % 4) % 4, bin_pad = (4 - bin.size() % 4) % 4;
-  const uint64_t length = 12 + 8 + json.size() + json_pad + (bin.empty() ? 0 : 8 + bin.size() + bin_pad);
+// A .glb (4.4) with the JSON chunk and, when buffer 0 has bytes, the BIN chunk: buffer 0's bytes,
+// then the tail's pieces where their offsets put them; the layout of tinygltf's GLB writer (JSON
+// padded with spaces, BIN with zeros).
+void write_glb(tinygltf::TinyGLTF& writer, Model& model, const BufferTail& tail, const std::string& path) {
+  const std::vector<unsigned char>& buf = model.buffers[0].data;
+  const size_t bin = tail.end(buf.size());
+  const std::string json = glb_json(writer, model, bin, path);
+  const size_t json_pad = (4 - json.size() % 4) % 4, bin_pad = (4 - bin % 4) % 4;
+  const uint64_t length = 12 + 8 + json.size() + json_pad + (bin == 0 ? 0 : 8 + bin + bin_pad);
   if (length > std::numeric_limits<uint32_t>::max())
     throw Error(ExitCode::output, path, "", "the model is too large for a .glb (over 4 GiB); write a .gltf");
   write_file_atomic(path, [&](std::ostream& out) {
@@ -156,12 +158,29 @@ void write_glb(tinygltf::TinyGLTF& writer, Model& model, const std::string& path
     out.write("JSON", 4);
     out.write(json.data(), std::streamsize(json.size()));
     out.write("    ", std::streamsize(json_pad));
-    if (bin.empty()) return;
-    put_u32(out, bin.size() + bin_pad);
+    if (bin == 0) return;
+    put_u32(out, bin + bin_pad);
     out.write("BIN\0", 4);
-    out.write(reinterpret_cast<const char*>(bin.data()), std::streamsize(bin.size()));
+    out.write(reinterpret_cast<const char*>(buf.data()), std::streamsize(buf.size()));
+    size_t at = buf.size();
+    for (const BufferTail::Piece& p : tail.pieces) {
+      out.write("\0\0\0", std::streamsize(p.offset - at));  // alignment: at most 3 bytes
+      out.write(reinterpret_cast<const char*>(p.data), std::streamsize(p.size));
+      at = p.offset + p.size;
+    }
     out.write("\0\0\0", std::streamsize(bin_pad));
   });
+}
+
+// The tail's pieces appended to buffer 0 where their offsets put them (what Appender without a
+// tail would have made).
+void append_tail(Model& model, const BufferTail& tail) {
+  std::vector<unsigned char>& buf = model.buffers[0].data;
+  buf.reserve(tail.end(buf.size()));
+  for (const BufferTail::Piece& p : tail.pieces) {
+    buf.resize(p.offset, 0);
+    buf.insert(buf.end(), p.data, p.data + p.size);
+  }
 }
 
 }  // namespace
@@ -207,17 +226,25 @@ Model copy_with_room(const Model& m, size_t room) {
 
 // Serialises a model (buffers merged, images embedded) to `path`: .glb with one BIN chunk, or
 // .gltf with a <stem>.bin beside it. Both written atomically (the .bin first).
-void write_model(Model model, const std::string& path) {
+void write_model(Model model, const std::string& path, const BufferTail& tail) {
   const std::string ext = lower_extension(path);
   if (ext != ".glb" && ext != ".gltf")
     throw Error(ExitCode::usage, path, "", "unknown output format '" + ext + "': the output must end in .glb or .gltf");
+  // The tail is streamed into a .glb when nothing goes into buffer 0 after it (other buffers,
+  // images to embed); otherwise it is appended first.
+  const bool stream_tail = ext == ".glb" && model.buffers.size() == 1 &&
+                           std::none_of(model.images.begin(), model.images.end(), [](const tinygltf::Image& img) {
+                             return img.bufferView < 0 && !img.image.empty();
+                           });
+  if (!tail.pieces.empty() && !stream_tail) append_tail(model, tail);
   merge_buffers(model);
   embed_images(model);
   drop_unwritable_bounds(model);
   tinygltf::TinyGLTF writer;
   writer.SetImageWriter(keep_image_uri, nullptr);
   if (ext == ".glb") {
-    write_glb(writer, model, path);
+    const BufferTail none;
+    write_glb(writer, model, stream_tail ? tail : none, path);
     return;
   }
   std::ostringstream out;
