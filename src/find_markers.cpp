@@ -205,6 +205,7 @@ Fit icp(const std::vector<glm::vec3>& sp, const std::vector<glm::vec3>& sn, Pose
 void symmetry_plane(const std::vector<glm::vec3>& pts, const std::vector<glm::vec3>& nrm, const Target& target, float S,
                     glm::vec3& o, glm::vec3& n) {
   std::vector<uint32_t> near;
+  const glm::vec3 o0 = o, n0 = n;
   for (int round = 0; round < 10; ++round) {
     const glm::vec3 u = glm::normalize(glm::cross(n, std::fabs(n.y) < 0.9f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0)));
     const glm::vec3 v = glm::cross(n, u);
@@ -237,21 +238,33 @@ void symmetry_plane(const std::vector<glm::vec3>& pts, const std::vector<glm::ve
       b -= J * double(res);
       ++count;
     }
-    if (count < 16) return;
-    for (int k = 0; k < 3; ++k) A[k][k] += 1e-6 * S * S * double(count);
+    if (count < 16) break;
+    // Damping in each unknown's units: the offset's rows are unitless, the angles' lengths.
+    A[0][0] += 1e-6 * double(count);
+    A[1][1] += 1e-6 * S * S * double(count);
+    A[2][2] += 1e-6 * S * S * double(count);
     const glm::dvec3 x = glm::inverse(A) * b;
+    if (!std::isfinite(x.x) || !std::isfinite(x.y) || !std::isfinite(x.z)) break;
     // o moves along n by the offset step (the plane n.(y - o) = eps after the step).
     o += float(x.x) * n;
     n = glm::normalize(n + float(x.y) * u + float(x.z) * v);
     if (std::fabs(x.x) < 1e-4 * S && std::fabs(x.y) < 1e-4 && std::fabs(x.z) < 1e-4) break;
+  }
+  // A plane that turned more than 10 degrees or moved more than 0.1 S from its start is not the
+  // face's: the start stays.
+  if (!(glm::dot(n, n0) >= std::cos(glm::radians(10.0f))) || !(std::fabs(glm::dot(o0 - o, n)) <= 0.1f * S)) {
+    o = o0;
+    n = n0;
   }
 }
 
 // The lateral ends of the mouth's slit, traced on a depth image of the face seen from the front
 // (frame: centre between the lips, left, up, front; E the outer-eye distance, gap the lips' opening):
 // each column's slit is the row, near the previous column's, deepest below the highest surface
-// within reach above and below it; the end is the first column where that depth falls below a
-// fifth of the depth at the midline. Holes (no front-facing surface: an open mouth) count as deep.
+// within reach above and below it; the end is the first column beyond 0.08 E where that depth is
+// below 0.02 E, when the slit beside the midline (0.02 .. 0.08 E) is at least 0.01 E deep. A hole
+// (no front-facing surface: an open mouth) takes the depth of the deepest surface in its column;
+// a column with no surface at all ends the trace without an end.
 struct SlitEnds {
   bool found[2] = {false, false};  // left, right
   glm::vec3 point[2];
@@ -275,11 +288,14 @@ SlitEnds slit_ends(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3
   for (const glm::uvec3& t : tris) {
     const glm::vec3 a = local(p[t.x]), b = local(p[t.y]), c = local(p[t.z]);
     const float den = (b.y - c.y) * (a.x - c.x) + (c.x - b.x) * (a.y - c.y);
-    if (den <= 0.0f) continue;  // back-facing or edge-on
-    const int i0 = std::max(0, int(std::ceil((std::min({a.x, b.x, c.x}) - x0) / h)));
-    const int i1 = std::min(nx - 1, int(std::floor((std::max({a.x, b.x, c.x}) - x0) / h)));
-    const int j0 = std::max(0, int(std::ceil((std::min({a.y, b.y, c.y}) - y0) / h)));
-    const int j1 = std::min(ny - 1, int(std::floor((std::max({a.y, b.y, c.y}) - y0) / h)));
+    if (!(den > 0.0f)) continue;  // back-facing, edge-on or not finite
+    // Pixel ranges clamped in float before the conversion (a triangle far off the image).
+    auto first = [h](float v, float v0, int n) { return int(std::clamp(std::ceil((v - v0) / h), 0.0f, float(n))); };
+    auto last = [h](float v, float v0, int n) {
+      return int(std::clamp(std::floor((v - v0) / h), -1.0f, float(n - 1)));
+    };
+    const int i0 = first(std::min({a.x, b.x, c.x}), x0, nx), i1 = last(std::max({a.x, b.x, c.x}), x0, nx);
+    const int j0 = first(std::min({a.y, b.y, c.y}), y0, ny), j1 = last(std::max({a.y, b.y, c.y}), y0, ny);
     for (int j = j0; j <= j1; ++j)
       for (int i = i0; i <= i1; ++i) {
         const float X = x0 + float(i) * h, Y = y0 + float(j) * h;
@@ -292,25 +308,30 @@ SlitEnds slit_ends(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3
       }
   }
   // A hole takes the depth of the deepest surface seen in its column (the slit's floor).
+  std::vector<uint8_t> empty(size_t(nx), 0);
   for (int i = 0; i < nx; ++i) {
     float deepest = std::numeric_limits<float>::infinity();
     for (int j = 0; j < ny; ++j) {
       const float z = Z[size_t(j) * size_t(nx) + size_t(i)];
       if (z != none) deepest = std::min(deepest, z);
     }
-    if (!std::isfinite(deepest)) continue;
+    if (!std::isfinite(deepest)) {
+      empty[size_t(i)] = 1;
+      continue;
+    }
     for (int j = 0; j < ny; ++j) {
       float& z = Z[size_t(j) * size_t(nx) + size_t(i)];
       if (z == none) z = deepest;
     }
   }
   const int win = std::max(1, int((0.06f * E + 0.5f * std::min(gap, E)) / h));
+  if (ny - 1 - win < win) return out;
   const int mid = nx / 2;
   for (int side = 0; side < 2; ++side) {
     const int step = side == 0 ? 1 : -1;
     int r = ny / 2;
     std::vector<std::pair<int, float>> trace;  // row, depth per column from the midline
-    for (int i = mid; i >= 0 && i < nx; i += step) {
+    for (int i = mid; i >= 0 && i < nx && !empty[size_t(i)]; i += step) {
       int best = r;
       float bd = -std::numeric_limits<float>::infinity();
       for (int j = std::max(win, r - 3); j <= std::min(ny - 1 - win, r + 3); ++j) {
@@ -333,7 +354,7 @@ SlitEnds slit_ends(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3
         while (hi < ny - 1 && hi - best < win && Z[size_t(hi + 1) * size_t(nx) + size_t(i)] < zb) ++hi;
         best = (lo + hi) / 2;
       }
-      r = best;
+      r = std::clamp(best, win, ny - 1 - win);
       trace.emplace_back(r, bd);
     }
     // The depth beside the midline (the midline itself may be closed where the lips touch).
@@ -349,7 +370,8 @@ SlitEnds slit_ends(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3
         const int i = mid + step * int(k), j = trace[k].first;
         const float X = x0 + float(i) * h, Y = y0 + float(j) * h, z = Z[size_t(j) * size_t(nx) + size_t(i)];
         out.point[side] = centre + X * left + Y * up + z * front;
-        out.found[side] = true;
+        out.found[side] =
+            std::isfinite(out.point[side].x) && std::isfinite(out.point[side].y) && std::isfinite(out.point[side].z);
         break;
       }
   }
@@ -809,14 +831,17 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
     const glm::vec3 upl = glm::normalize(up - glm::dot(up, left) * left);
     const glm::vec3 frontl = glm::cross(left, upl);
     const glm::vec3 lips_u = out.points[upper_lip_bottom], lips_l = out.points[lower_lip_top];
-    const SlitEnds ends =
-        slit_ends(rp, region_triangles, 0.5f * (lips_u + lips_l), left, upl, frontl, E, glm::length(lips_u - lips_l));
+    const bool frame_ok = E > 0.1f * S && std::isfinite(upl.x) && std::isfinite(upl.y) && std::isfinite(upl.z) &&
+                          std::isfinite(frontl.x) && std::isfinite(frontl.y) && std::isfinite(frontl.z);
+    const SlitEnds ends = frame_ok ? slit_ends(rp, region_triangles, 0.5f * (lips_u + lips_l), left, upl, frontl, E,
+                                               glm::length(lips_u - lips_l))
+                                   : SlitEnds{};
     for (int side = 0; side < 2; ++side) {
       const int k = side == 0 ? mouth_corner_left : mouth_corner_right;
-      if (!ends.found[side] || glm::length(ends.point[side] - out.points[k]) > 0.15f * E) continue;
+      if (!ends.found[side] || !(glm::length(ends.point[side] - out.points[k]) <= 0.15f * E)) continue;
       const float ratio = std::fabs(glm::dot(ends.point[side] - sym_o, sym_n)) /
                           std::max(1e-12f, std::fabs(glm::dot(out.points[k] - sym_o, sym_n)));
-      if (ratio < 0.75f || ratio > 1.33f) continue;
+      if (!(ratio >= 0.75f && ratio <= 1.33f)) continue;
       fine.tree->nearest(ends.point[side], 1, near);
       if (near.empty()) continue;
       out.markers[k] = first[region[near[0]]];

@@ -33,6 +33,9 @@ FitOptions fit_options_for(Method method) {
 }
 
 FitOptions with_maskle_settings(FitOptions options, const Maskle& maskle) {
+  // The paper method keeps the paper's settings and the envelope baseline does not use the
+  // Maskle's weights, which the carried settings are chosen for.
+  if (options.method != Method::maskle || options.transfer != TransferKind::rays) return options;
   if (maskle.fit.smooth) options.smooth.iterations = *maskle.fit.smooth;
   return options;
 }

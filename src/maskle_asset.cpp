@@ -152,6 +152,8 @@ void validate_maskle(const Maskle& m, const std::string& file) {
     if (std::abs(s - 1.0) > kSumTolerance)
       throw input_error(file, field, "barycentric sums to " + std::to_string(s) + ", not 1");
   }
+  if (m.fit.smooth && (*m.fit.smooth < 0 || *m.fit.smooth > 1000))
+    throw input_error(file, "fit.smooth", "must be 0..1000, not " + std::to_string(*m.fit.smooth));
 }
 
 namespace {

@@ -2,6 +2,7 @@
 // of the glTF convention, and on shapes that are not faces.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -241,6 +242,44 @@ TEST(FindMarkers, LiftedEyeDoesNotTiltTheMidline) {
   const float eye = outer_eye_distance(w.truth);
   for (int k : {upper_lip_top, upper_lip_bottom, lower_lip_top, lower_lip_bottom})
     EXPECT_LE(glm::length(s.points[k] - w.truth[k]), 0.02f * eye) << marker_names()[k];
+}
+
+// The bundled mh_asian_male_old (CC0, a copy of the bench case): the registration puts its mouth
+// corners 12.8% of the eye distance off (too wide and too deep); read off the slit's ends they
+// are within 4%, every marker within 5%.
+TEST(FindMarkers, OldFacesCornersAtTheSlitsEnds) {
+  const std::string dir = root + "/examples/mh_asian_male_old";
+  const FaceScene f = load_face(dir + "/face.glb");
+  const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
+  MarkerPoints truth;
+  for (int k = 0; k < marker_count; ++k) truth[k] = f.mesh.positions[mk[k]];
+  expect_found(f.mesh, truth, 0.05f, "mh_asian_male_old");
+}
+
+// The Bento head of the bench data (skipped without it), searched with the default (MakeHuman)
+// template: accepted, every lip marker on its midline and within 5% of the eye distance, the median
+// marker error under 5%. The mouth corners, 15% off, are the known miss (docs/algorithms/find-markers.md).
+TEST(FindMarkers, BentoHeadWithTheDefaultTemplate) {
+  const std::string dir = test::bench_dir() + "/cases/bento_ruth2";
+  if (test::bench_dir().empty() || !std::filesystem::exists(dir))
+    GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
+  const FaceScene f = load_face(dir + "/face.glb");
+  const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
+  MarkerSearch s;
+  try {
+    s = find_markers(f.mesh, default_maskle(), dir);
+  } catch (const Error& e) {
+    FAIL() << e.what();
+  }
+  MarkerPoints truth;
+  for (int k = 0; k < marker_count; ++k) truth[k] = f.mesh.positions[mk[k]];
+  const float eye = outer_eye_distance(truth);
+  std::vector<float> err;
+  for (int k = 0; k < marker_count; ++k) err.push_back(glm::length(f.mesh.positions[s.markers[k]] - truth[k]) / eye);
+  for (int k : {upper_lip_top, upper_lip_bottom, lower_lip_top, lower_lip_bottom})
+    EXPECT_LE(err[k], 0.05f) << marker_names()[k];
+  std::sort(err.begin(), err.end());
+  EXPECT_LE(0.5f * (err[4] + err[5]), 0.05f) << "median marker error";
 }
 
 // The MakeHuman faces of the bench data (skipped without it): every marker within 5% of the outer-eye

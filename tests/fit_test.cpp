@@ -108,7 +108,8 @@ TEST(Fit, ResultsDoNotDependOnTheThreadCount) {
   EXPECT_TRUE(one == two) << "bit-identical weights with 1 and 2 threads";
 }
 
-// The settings a Maskle carries sit between the method's defaults and the caller's overrides.
+// The settings a Maskle carries sit between the default method's defaults and the caller's
+// overrides; the paper method and the envelope baseline do not take them.
 TEST(Fit, MaskleSettingsOverTheMethodsDefaults) {
   Maskle m;
   EXPECT_EQ(with_maskle_settings(fit_options_for(Method::maskle), m).smooth.iterations,
@@ -116,9 +117,14 @@ TEST(Fit, MaskleSettingsOverTheMethodsDefaults) {
       << "no setting: the method's default";
   m.fit.smooth = 15;
   EXPECT_EQ(with_maskle_settings(fit_options_for(Method::maskle), m).smooth.iterations, 15);
-  EXPECT_EQ(with_maskle_settings(fit_options_for(Method::paper), m).smooth.iterations, 15)
-      << "the Maskle's setting over the paper method's two iterations too";
-  FitOptions o = fit_options_for(Method::paper);
+  EXPECT_EQ(with_maskle_settings(fit_options_for(Method::paper), m).smooth.iterations,
+            fit_options_for(Method::paper).smooth.iterations)
+      << "the paper method keeps the paper's two iterations";
+  FitOptions envelope = fit_options_for(Method::maskle);
+  envelope.transfer = TransferKind::envelope;
+  EXPECT_EQ(with_maskle_settings(envelope, m).smooth.iterations, envelope.smooth.iterations)
+      << "the envelope baseline keeps its own";
+  FitOptions o = fit_options_for(Method::maskle);
   o.transfer_options.max_distance = 0.5f;
   EXPECT_EQ(with_maskle_settings(o, m).transfer_options.max_distance, 0.5f) << "other settings untouched";
 }

@@ -350,5 +350,16 @@ TEST(ValidateMaskle, RejectsBadAnchors) {
   }
 }
 
+TEST(ValidateMaskle, RejectsAFitSettingOutOfRange) {
+  for (int bad : {-1, 1001}) {
+    Maskle m = good_maskle();
+    m.fit.smooth = bad;
+    expect_rejected(m, "fit.smooth", "smoothing " + std::to_string(bad));
+  }
+  Maskle m = good_maskle();
+  m.fit.smooth = 1000;
+  EXPECT_EQ(rejection(m), "") << "1000 iterations is allowed";
+}
+
 }  // namespace
 }  // namespace maskle

@@ -54,7 +54,9 @@ struct FitOptions {
 FitOptions fit_options_for(Method method);
 
 // `options` with the settings `maskle` carries (Maskle::fit) applied: the step between the
-// method's defaults and the caller's own overrides.
+// method's defaults and the caller's own overrides. Only the default method with the Maskle's
+// weight transfer (Method::maskle, TransferKind::rays) takes them; the paper method and the
+// envelope baseline keep their own.
 FitOptions with_maskle_settings(FitOptions options, const Maskle& maskle);
 
 // One pipeline stage as reported by -v and --report.

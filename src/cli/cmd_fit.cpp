@@ -71,7 +71,6 @@ int run_fit(const FitArgs& a) {
   FitOptions options = fit_options_for(a.method == "paper" ? Method::paper : Method::maskle);
   options.keep_dense_weights = false;  // the CLI writes the finished skin only (saves #V x #J floats)
   options.transfer = a.transfer == "envelope" ? TransferKind::envelope : TransferKind::rays;
-  if (a.smooth >= 0) options.smooth.iterations = a.smooth;
   if (a.max_iterations >= 0) options.shrink.max_iterations = a.max_iterations;
   if (a.reg_iterations >= 0) options.registration.iterations = a.reg_iterations;
   if (a.reg_stiffness >= 0.0f) options.registration.stiffness = a.reg_stiffness;
@@ -205,8 +204,9 @@ Command add_fit(CLI::App& root) {
       ->check(CLI::IsMember({"rays", "envelope"}))
       ->group("Algorithm");
   c->add_option("--smooth", args->smooth,
-                "Weight smoothing iterations (default: the Maskle's own setting if it carries one, else " +
-                    number_text(d.smooth.iterations) + ", paper: " + number_text(paper.smooth.iterations) + ")")
+                "Weight smoothing iterations (default: " + number_text(d.smooth.iterations) +
+                    ", or the Maskle's own setting if it carries one; paper: " + number_text(paper.smooth.iterations) +
+                    ")")
       ->check(CLI::Range(0, 1000))
       ->group("Algorithm");
   c->add_option("--max-iterations", args->max_iterations,

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end tests of `maskle batch` on the bundled examples with one deliberately broken entry:
 # statuses, summary contents, exit codes, the --max-mean gate, byte-identical outputs for -j1, -j2
-# and two shards merged with --merge-summaries, --skip-existing, CSV manifests.
+# and two shards merged with --merge-summaries, --skip-existing, CSV manifests, the fit settings a
+# Maskle carries.
 # Usage: batch_e2e.sh MASKLE_BINARY PROJECT_ROOT
 set -uo pipefail
 source "$(dirname "$0")/lib.sh"
@@ -262,6 +263,20 @@ printf 'face,output\nfaces/neutral.glb,a/x.glb\nfaces/neutral.glb,b/x.gltf\n' >"
 run 2 "a CSV without names whose outputs share a stem" -- "$bin" batch "$tmp/rel/chars/dup.csv"
 one_line "a CSV without names whose outputs share a stem" "line 3: name"
 run 4 "an unwritable summary" -- "$bin" batch "$tmp/j1/good.json" --skip-existing --summary "$tmp/no/such/dir/s.json"
+
+# --- the fit settings a Maskle carries (extras.maskle.fit.smooth) are used by batch as by fit
+"$bin" bake --gold "$ex/mh_neutral/gold.glb" -m "$ex/mh_neutral/markers.json" --fit-smooth 3 -o "$tmp/smooth3.glb" 2>"$tmp/err" ||
+  fail "bake --fit-smooth 3: $(cat "$tmp/err")"
+"$bin" bake --gold "$ex/mh_neutral/gold.glb" -m "$ex/mh_neutral/markers.json" -o "$tmp/plain.glb" 2>"$tmp/err" ||
+  fail "bake: $(cat "$tmp/err")"
+mkdir -p "$tmp/carried"
+printf '{"characters": [{"name": "car", "face": "%s", "markers": "%s", "maskle": "%s", "output": "car.glb"}]}' \
+  "$ex/mh_caricature/face.glb" "$ex/mh_caricature/markers.json" "$tmp/smooth3.glb" >"$tmp/carried/manifest.json"
+run 0 "batch with a Maskle carrying smoothing 3" -- "$bin" batch "$tmp/carried/manifest.json" -q
+"$bin" fit -i "$ex/mh_caricature/face.glb" -m "$ex/mh_caricature/markers.json" --maskle "$tmp/plain.glb" --smooth 3 \
+  -o "$tmp/carried/flag.glb" -q 2>"$tmp/err" || fail "fit --smooth 3: $(cat "$tmp/err")"
+cmp -s "$tmp/carried/car.glb" "$tmp/carried/flag.glb" && pass "batch uses the carried smoothing: the bytes of fit --smooth 3" ||
+  fail "batch output differs from fit --smooth 3 with the same weights"
 
 echo "batch e2e: $fails failure(s)"
 [ "$fails" = 0 ]
