@@ -3,6 +3,7 @@
 // has a skin, and load_skinned (the skinned mesh read back for compare and bake).
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -40,10 +41,13 @@ SkinnedNode read_skinned_node(const Model& m, int node, const std::vector<glm::d
           const double w = wv.at(v, c);
           if (w == 0.0) continue;
           const double j = jv.at(v, c);
-          if (j >= double(J))
-            throw input_error(
-                file, indexed("accessors", size_t(jit->second)),
-                "joint " + std::to_string(size_t(j)) + " out of range (skin has " + std::to_string(J) + ")");
+          // Not "j >= J": a float JOINTS accessor may hold NaN, a negative, a huge or a fractional value.
+          if (!(j >= 0.0 && j < double(J) && j == std::floor(j))) {
+            char text[32];
+            std::snprintf(text, sizeof text, "%g", j);
+            throw input_error(file, indexed("accessors", size_t(jit->second)),
+                              std::string("joint ") + text + " out of range (skin has " + std::to_string(J) + ")");
+          }
           s.weights[(begin + v) * J + size_t(j)] += float(w);
         }
     }
