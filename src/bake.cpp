@@ -165,6 +165,7 @@ Maskle bake_onto_template(const SkinnedMesh& gold, const TriMesh& gold_face, con
   m.triangles = templ.triangles;
   m.landmarks = templ.landmarks;
   m.tongue = templ.tongue;
+  m.fit = templ.fit;  // a template's fit settings stay with its layout
   const std::vector<int> order = joint_order(gold, root);
   fill_joints(m, gold, order);
   const std::vector<float> w = reorder_columns(normalised_rows(gold.weights, nj), nj, order);

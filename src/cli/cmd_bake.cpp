@@ -61,7 +61,6 @@ int run_bake(const BakeArgs& a) {
     const TriMesh face = fit_mesh(gold, a.golds[0], "bake onto a template");
     Maskle templ = load_maskle(a.maskle);
     m = bake_onto_template(gold, face, markers, templ, fit_options, a.golds[0]);
-    m.fit = templ.fit;  // a template's fit settings stay with its layout (--fit-smooth overrides)
     if (a.name != BakeOptions{}.name) m.name = a.name;
   }
   m = bake_average(m, more, fit_options);

@@ -176,8 +176,7 @@ FitOptions options_for(const std::string& method, const std::string& transfer, s
   FitOptions options = fit_options_for(method == "paper" ? Method::paper : Method::maskle);
   options.keep_dense_weights = false;  // the weights are read from the finished skin, as written
   options.transfer = transfer == "envelope" ? TransferKind::envelope : TransferKind::rays;
-  if (smooth) options.smooth.iterations = *smooth;
-  options.placement.face_check.enabled = !force;
+  options.placement.face_check.enabled = !force;  // smooth is applied after the Maskle's settings
   return options;
 }
 
