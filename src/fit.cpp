@@ -5,7 +5,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <exception>
 #include <memory>
+
+#include <tbb/task_group.h>
 
 #include "maskle/bones.h"
 #include "maskle/error.h"
@@ -126,28 +129,61 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
   // the placement is made again from the settled markers.
   // When no marker moves, the registration starts from the same placed mask and reuses the
   // settling's match samples (at millions of face vertices, their kD-tree is most of a round's cost).
+  // That registration does not wait for the settling: it runs beside it, from the given markers,
+  // and is kept when no marker moved (its inputs are then exactly those it would have had after
+  // the settling, so the result is the same, bit for bit). The two registrations' sparse
+  // factorisations run on one thread each, so on two cores they overlap.
   MatchSamples samples;
+  std::vector<glm::vec3> fitted;
+  bool registered = false;  // `fitted` already holds the registration run beside the settling
+  RegisterStats registered_stats;
   if (options.method != Method::paper && options.hint.tolerance > 0.0f) {
     StageTimer st(result.stages, progress, "settle_markers");
     uint32_t moved = 0;
     const std::vector<glm::vec3> placed = placed_positions(maskle, at_face);
     samples = match_samples(mesh, placed, frame.size, options.registration);
-    points = settle_markers(placed, maskle, points, mesh, face_tree.get(), frame.size, options.registration,
-                            options.hint, &moved, &samples);
+    // Beside the settling only when the registration's inputs cannot depend on it otherwise than
+    // through the markers: no face tree (so no placement in front and no closest-point rounds).
+    const bool beside = face_tree == nullptr && samples.tree != nullptr;
+    MarkerPoints settled;
+    std::exception_ptr beside_error;
+    auto settle = [&] {
+      settled = settle_markers(placed, maskle, points, mesh, nullptr, frame.size, options.registration, options.hint,
+                               &moved, &samples);
+    };
+    if (beside) {
+      tbb::task_group g;
+      g.run([&] {
+        try {
+          fitted = placed;
+          registered_stats =
+              register_maskle(fitted, maskle, points, mesh, nullptr, frame.size, options.registration, &samples);
+        } catch (...) {
+          beside_error = std::current_exception();  // rethrown only if its result is used
+        }
+      });
+      g.run_and_wait(settle);
+    } else {
+      settled = settle_markers(placed, maskle, points, mesh, face_tree.get(), frame.size, options.registration,
+                               options.hint, &moved, &samples);
+    }
     if (moved > 0) {
+      points = settled;
       frame = face_frame(points);
       at_face = place_on_face(maskle, points);
       samples = MatchSamples{};
+    } else if (beside) {
+      if (beside_error) std::rethrow_exception(beside_error);
+      registered = true;
     }
     st.count("moved", moved);
   }
 
-  std::vector<glm::vec3> fitted;
   {
     StageTimer st(result.stages, progress, "placement");
     result.placement = at_face;
     if (face_tree) move_in_front(result.placement, maskle, *face_tree, options.placement);
-    fitted = placed_positions(maskle, result.placement);
+    if (!registered) fitted = placed_positions(maskle, result.placement);
     st.count("scale", result.placement.scale);
     st.count("landmark_rms", result.placement.landmark_rms);
     st.count("front_offset", result.placement.offset / frame.size);
@@ -170,13 +206,17 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
                                 " mask vertices not touching the face");
   } else {
     StageTimer st(result.stages, progress, "registration");
-    const bool reuse = samples.tree != nullptr && result.placement.offset == 0.0f;
-    RegisterStats s = register_maskle(fitted, maskle, points, mesh, face_tree.get(), frame.size, options.registration,
-                                      reuse ? &samples : nullptr);
+    RegisterStats s = registered_stats;
+    if (!registered) {
+      const bool reuse = samples.tree != nullptr && result.placement.offset == 0.0f;
+      s = register_maskle(fitted, maskle, points, mesh, face_tree.get(), frame.size, options.registration,
+                          reuse ? &samples : nullptr);
+    }
     st.count("iterations", s.iterations);
     st.count("matched", s.matched);
     st.count("match_distance_before", s.match_distance_before);
     st.count("match_distance_after", s.match_distance_after);
+    st.count("beside_settling", registered ? 1.0 : 0.0);
     if (face_tree) st.count("face_tree_outside", face_tree->outside_built() ? 1.0 : 0.0);
   }
   face_tree.reset();  // not needed any more

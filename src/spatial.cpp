@@ -583,8 +583,13 @@ struct IndexedPoints {
   friend reference get(const IndexedPoints& m, uint32_t i) { return (*m.points)[i]; }
 };
 using PTraits = CGAL::Search_traits_adapter<uint32_t, IndexedPoints, CGAL::Search_traits_3<PKernel>>;
-using PSearch = CGAL::Orthogonal_k_neighbor_search<PTraits>;
-using PDistance = PSearch::Distance;
+using PDistance = CGAL::Distance_adapter<uint32_t, IndexedPoints, CGAL::Euclidean_distance<CGAL::Search_traits_3<PKernel>>>;
+using PSplitter = CGAL::Sliding_midpoint<PTraits>;
+// The points' coordinates cached in the tree's order (EnablePointsCache): a leaf's distances are
+// computed from contiguous memory instead of through the property map. The tree, the distances
+// and so the neighbours and their order are the same as without the cache.
+using PKdTree = CGAL::Kd_tree<PTraits, PSplitter, CGAL::Tag_true, CGAL::Tag_true>;
+using PSearch = CGAL::Orthogonal_k_neighbor_search<PTraits, PDistance, PSplitter, PKdTree>;
 
 // One set of points and its kd-tree; `ids` maps local indices to the caller's (empty: identity).
 struct PointPart {
