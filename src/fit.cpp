@@ -307,6 +307,7 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
 }  // namespace maskle
 
 #include <tbb/global_control.h>
+#include <tbb/info.h>
 
 namespace maskle {
 
@@ -314,5 +315,7 @@ std::shared_ptr<void> limit_threads(int threads) {
   if (threads <= 0) return nullptr;
   return std::make_shared<tbb::global_control>(tbb::global_control::max_allowed_parallelism, size_t(threads));
 }
+
+int available_cores() { return std::max(1, tbb::info::default_concurrency()); }
 
 }  // namespace maskle

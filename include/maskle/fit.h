@@ -112,4 +112,8 @@ namespace maskle {
 // cores). Results are byte-identical whatever the count.
 std::shared_ptr<void> limit_threads(int threads);
 
+// The cores this process may run on: the CPUs of its affinity mask (what `taskset` or a Slurm
+// allocation leaves it), not every core of the machine.
+int available_cores();
+
 }  // namespace maskle

@@ -18,6 +18,7 @@
 #include "maskle/error.h"
 #include "maskle/file_util.h"
 #include "maskle/find_markers.h"
+#include "maskle/fit.h"
 #include "maskle/gltf_io.h"
 #include "maskle/markers.h"
 
@@ -148,7 +149,7 @@ bool output_up_to_date(const std::string& output, const std::vector<std::string>
 
 BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
-  const int cores = std::max(1, int(std::thread::hardware_concurrency()));
+  const int cores = available_cores();
   const int jobs = options.jobs > 0 ? options.jobs : cores;
   BatchSummary summary;
   summary.manifest = manifest.path;

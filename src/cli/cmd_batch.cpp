@@ -6,7 +6,6 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
-#include <thread>
 
 #include <unistd.h>
 
@@ -14,6 +13,7 @@
 #include "maskle/batch.h"
 #include "maskle/error.h"
 #include "maskle/file_util.h"
+#include "maskle/fit.h"
 
 namespace maskle::cli {
 
@@ -142,7 +142,7 @@ int run_batch_command(const BatchArgs& a) {
   const bool tty = !a.quiet && isatty(fileno(stderr));
   if (!a.quiet) {
     const size_t n = shard_indices(manifest.entries.size(), o.shard).size();
-    const int jobs = a.jobs > 0 ? a.jobs : std::max(1, int(std::thread::hardware_concurrency()));
+    const int jobs = a.jobs > 0 ? a.jobs : available_cores();
     std::fprintf(stderr, "maskle batch: %s: %zu entries, shard %s: %zu characters, %d jobs, method %s, maskle %s%s\n",
                  a.manifest.c_str(), manifest.entries.size(), a.shard.c_str(), n, jobs, a.method.c_str(),
                  a.maskle.empty() ? "default" : a.maskle.c_str(), a.skip_existing ? ", skip existing" : "");
@@ -204,7 +204,7 @@ Command add_batch(CLI::App& root) {
                 "Exit 5 when any character's deformation mean against its gold exceeds MM millimetres")
       ->check(CLI::NonNegativeNumber)
       ->group("Gate");
-  c->add_option("-j,--jobs", args->jobs, "Characters in parallel (default: all cores); results do not depend on it")
+  c->add_option("-j,--jobs", args->jobs, "Characters in parallel (default: the cores this process may use); results do not depend on it")
       ->check(CLI::Range(0, 4096))
       ->group("Performance");
   c->add_flag("--skip-existing", args->skip_existing, "Skip characters whose output is newer than all its inputs")

@@ -89,6 +89,14 @@ const one = JSON.parse(require('fs').readFileSync('$tmp/j1/summary.json', 'utf8'
 assert(s.jobs === 2, 'jobs ' + s.jobs);
 assert(strip(s, '$tmp/j2') === strip(one, '$tmp/j1'), 'summaries differ');"
 
+# --- without -j: one job per core the process may use (its affinity mask: taskset, a Slurm
+# allocation), not per core of the machine
+if command -v taskset >/dev/null 2>&1; then
+  manifest "$tmp/aff"
+  run 6 "taskset -c 0, no -j: exits 6" -- taskset -c 0 "$bin" batch "$tmp/aff/manifest.json" --summary "$tmp/aff/summary.json" -q
+  check "taskset -c 0, no -j: one job (the affinity mask's one core)" "$tmp/aff/summary.json" "assert(s.jobs === 1, 'jobs ' + s.jobs);"
+fi
+
 # --- shards 1/2 + 2/2, merged
 manifest "$tmp/sh"
 run 6 "--shard 1/2 (entries 0, 2: the broken one) exits 6" -- "$bin" batch "$tmp/sh/manifest.json" --shard 1/2 -j 2 --summary "$tmp/sh/s1.json"
