@@ -8,6 +8,8 @@
 #include <exception>
 #include <memory>
 
+#include <tbb/global_control.h>
+#include <tbb/info.h>
 #include <tbb/task_group.h>
 
 #include "maskle/bones.h"
@@ -143,8 +145,11 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
     const std::vector<glm::vec3> placed = placed_positions(maskle, at_face);
     samples = match_samples(mesh, placed, frame.size, options.registration);
     // Beside the settling only when the registration's inputs cannot depend on it otherwise than
-    // through the markers: no face tree (so no placement in front and no closest-point rounds).
-    const bool beside = face_tree == nullptr && samples.tree != nullptr;
+    // through the markers (no face tree: no placement in front, no closest-point rounds), and only
+    // with a second thread to run it: on one, a marker that moves would cost a third registration.
+    const bool beside =
+        face_tree == nullptr && samples.tree != nullptr &&
+        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism) > 1;
     MarkerPoints settled;
     std::exception_ptr beside_error;
     auto settle = [&] {
@@ -303,13 +308,6 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
   }
   return result;
 }
-
-}  // namespace maskle
-
-#include <tbb/global_control.h>
-#include <tbb/info.h>
-
-namespace maskle {
 
 std::shared_ptr<void> limit_threads(int threads) {
   if (threads <= 0) return nullptr;

@@ -108,6 +108,53 @@ TEST(Fit, ResultsDoNotDependOnTheThreadCount) {
   EXPECT_TRUE(one == two) << "bit-identical weights with 1 and 2 threads";
 }
 
+// The registration runs beside the settling of the markers when a second thread can take it, and
+// is kept only when no marker moved: with a marker that moves and with none, the result equals
+// the one-thread run, which settles first and registers after.
+double stage_count(const FitResult& r, const std::string& stage, const std::string& name) {
+  for (const StageReport& s : r.stages)
+    if (s.name == stage)
+      for (const auto& c : s.counts)
+        if (c.first == name) return c.second;
+  return -1.0;
+}
+
+TEST(Fit, RegistrationBesideTheSettlingIsKeptOnlyWhenNoMarkerMoves) {
+  Example e = load_example("mh_caricature");
+  Maskle m = load_maskle(root + "/maskles/default.glb");
+  FitOptions o = fit_options_for(Method::maskle);
+  // A click 0.08 face sizes off (twice the hint's tolerance): the settling moves that marker.
+  MarkerIndices off = e.markers;
+  MarkerPoints points;
+  for (int k = 0; k < marker_count; ++k) points[k] = e.face.mesh.positions[e.markers[k]];
+  const float size = face_frame(points).size;
+  const glm::vec3 at = e.face.mesh.positions[e.markers[2]];
+  float best = 1e30f;
+  for (uint32_t v = 0; v < e.face.mesh.positions.size(); ++v) {
+    const float d = std::abs(glm::length(e.face.mesh.positions[v] - at) - 0.08f * size);
+    if (d < best) best = d, off[2] = v;
+  }
+  for (const bool clicked_off : {false, true}) {
+    const MarkerIndices& markers = clicked_off ? off : e.markers;
+    FitResult one, two;
+    {
+      auto limit = limit_threads(1);
+      one = fit_face(e.face.mesh, e.face.path, markers, m, o);
+    }
+    {
+      auto limit = limit_threads(2);
+      two = fit_face(e.face.mesh, e.face.path, markers, m, o);
+    }
+    const bool moved = stage_count(two, "settle_markers", "moved") > 0;
+    EXPECT_EQ(moved, clicked_off) << "the clicked-off marker is moved, the given ones are not";
+    EXPECT_EQ(stage_count(one, "registration", "beside_settling"), 0.0) << "one thread: settle, then register";
+    EXPECT_EQ(stage_count(two, "registration", "beside_settling"), moved ? 0.0 : 1.0)
+        << "two threads: the registration run beside is kept only when no marker moved";
+    EXPECT_TRUE(one.dense_weights == two.dense_weights) << "bit-identical weights, moved=" << moved;
+    EXPECT_TRUE(one.fitted_mask == two.fitted_mask) << "bit-identical fitted mask, moved=" << moved;
+  }
+}
+
 // The settings a Maskle carries sit between the default method's defaults and the caller's
 // overrides; the paper method and the envelope baseline do not take them.
 TEST(Fit, MaskleSettingsOverTheMethodsDefaults) {
