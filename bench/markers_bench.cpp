@@ -1,11 +1,14 @@
 // markers_bench: the automatic marker search (find_markers.h) against the given markers.
 //
 //   maskle_markers_bench [--cases DIR] [--maskles DIR] [--extra DIR]... [--no-fit] [--no-variants]
-//                        [--only NAME]... [--own-template]
+//                        [--only NAME]... [--own-template] [--template FILE] [--choose] [--coincidence]
 //
 // The search uses the default Maskle as template on every face; --own-template searches the
 // Bento heads (names starting with "bento") with maskles/bento_ruth2.glb, as `maskle fit --maskle
-// maskles/bento_ruth2.glb` without -m does.
+// maskles/bento_ruth2.glb` without -m does; --template FILE searches every face with FILE;
+// --choose chooses the template among the default and maskles/bento_ruth2.glb by mesh
+// coincidence (find_markers_among), as `maskle markers` without --maskle does; --coincidence
+// prints a line per row with the search's coincidence counts.
 //
 // For every case DIR/<name>/ (face.glb + markers.json, and gold.glb for the fit columns) and for
 // each of its variants (rot: vertices rotated by 15/-10/12 degrees about x/y/z; cm: scaled x100
@@ -73,7 +76,8 @@ int main(int argc, char** argv) {
   std::string cases = std::string(bench_env ? bench_env : MASKLE_SOURCE_DIR "/../shared/bench") + "/cases";
   std::string maskles = MASKLE_SOURCE_DIR "/maskles";
   std::vector<std::string> extra, only;
-  bool fit = true, variants = true, dump = false, own_template = false;
+  std::string template_file;
+  bool fit = true, variants = true, dump = false, own_template = false, show_coincidence = false, choose = false;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
     if (a == "--cases" && i + 1 < argc)
@@ -92,17 +96,26 @@ int main(int argc, char** argv) {
       dump = true;
     else if (a == "--own-template")
       own_template = true;
+    else if (a == "--template" && i + 1 < argc)
+      template_file = argv[++i];
+    else if (a == "--coincidence")
+      show_coincidence = true;
+    else if (a == "--choose")
+      choose = true;
     else {
       std::fprintf(stderr,
                    "usage: %s [--cases DIR] [--maskles DIR] [--extra DIR]... [--only NAME]... [--no-fit] "
-                   "[--no-variants] [--dump] [--own-template]\n",
+                   "[--no-variants] [--dump] [--own-template] [--template FILE] [--choose] [--coincidence]\n",
                    argv[0]);
       return 1;
     }
   }
-  const Maskle templ = load_maskle(maskles + "/default.glb");
+  const Maskle templ = load_maskle(template_file.empty() ? maskles + "/default.glb" : template_file);
   // --own-template: Bento heads searched with the Bento Maskle, as `maskle fit --maskle` does.
   const Maskle bento_templ = own_template ? load_maskle(maskles + "/bento_ruth2.glb") : Maskle{};
+  // --choose: the template chosen among the bundled Maskles as `maskle markers` without --maskle does.
+  const std::vector<MarkerTemplate> bundled_others = {
+      {maskles + "/bento_ruth2.glb", [maskles]() { return load_maskle(maskles + "/bento_ruth2.glb"); }}};
   std::vector<std::string> dirs;
   if (!cases.empty() && fs::exists(cases))
     for (const auto& e : fs::directory_iterator(cases))
@@ -140,7 +153,10 @@ int main(int argc, char** argv) {
       MarkerSearch ms;
       const auto t0 = std::chrono::steady_clock::now();
       try {
-        ms = find_markers(face.mesh, own_template && bento ? bento_templ : templ, face.path);
+        if (choose)
+          ms = find_markers_among(face.mesh, templ, bundled_others, face.path);
+        else
+          ms = find_markers(face.mesh, own_template && bento ? bento_templ : templ, face.path);
       } catch (const Error& e) {
         std::printf("| %s | %zu | refused: %s |\n", label.c_str(), face.mesh.positions.size(), e.what());
         std::fflush(stdout);
@@ -193,6 +209,14 @@ int main(int argc, char** argv) {
                   face.mesh.positions.size(), 1000.0 * sorted.back() / v.unit, 1000.0 * med / v.unit,
                   100.0 * sorted.back() / eye, 100.0 * med / eye, marker_names()[worst], minc, ms.residual,
                   ms.unmatched, secs, fitcols.c_str());
+      if (show_coincidence) {
+        std::printf("  coincidence %s:", label.c_str());
+        for (const auto& [n, val] : ms.counts)
+          if (n.rfind("coincidence", 0) == 0 || n.rfind("edge_ratio", 0) == 0 || n == "face_edge" ||
+              n.rfind("template", 0) == 0)
+            std::printf(" %s=%.3f", n.c_str(), val);
+        std::printf("\n");
+      }
       std::fflush(stdout);
     }
   }

@@ -20,12 +20,16 @@
 //     open mouth is met by an opened mask.
 //  4. The posed mask is registered non-rigidly (register.h, the landmarks left free) and each
 //     landmark is snapped to the face vertex that best matches its position and normal.
+//  5. Mesh coincidence: the fraction of the registered mask's edges that lie on face edges (their
+//     ends mutual nearest neighbours). find_markers_among chooses the template by it: a face
+//     that shares a template's mesh (a Bento head and the Bento Maskle) scores near 1.
 #include "maskle/find_markers.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <limits>
 #include <memory>
 
@@ -476,6 +480,82 @@ Motion jaw_icp(const std::vector<glm::vec3>& xp, const std::vector<glm::vec3>& x
   return mo;
 }
 
+// Mean length of the edges at each vertex (0 for a vertex on no edge).
+std::vector<float> mean_edge_lengths(const std::vector<glm::vec3>& p, const std::vector<glm::uvec3>& tris) {
+  std::vector<double> sum(p.size(), 0.0);
+  std::vector<uint32_t> n(p.size(), 0);
+  for (const glm::uvec3& t : tris)
+    for (int e = 0; e < 3; ++e) {
+      const uint32_t a = t[e], c = t[(e + 1) % 3];
+      const double l = glm::length(p[a] - p[c]);
+      sum[a] += l;
+      sum[c] += l;
+      ++n[a];
+      ++n[c];
+    }
+  std::vector<float> out(p.size(), 0.0f);
+  for (size_t v = 0; v < p.size(); ++v)
+    if (n[v]) out[v] = float(sum[v] / double(n[v]));
+  return out;
+}
+
+float median_of(std::vector<float> v) {
+  if (v.empty()) return 0.0f;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+// Mesh coincidence of the registered mask `x` (its `surface` vertices and the template's triangles)
+// with the face region (positions `rp`, their tree and edges `adjacent`): the fraction of the mask's
+// edges (a, b) whose ends are mutual nearest neighbours of two face vertices that are joined by a face
+// edge. A face that shares the template's mesh, however warped, scores near 1 (the registration
+// lands each mask vertex within half an edge of its own vertex); a face of another topology scores
+// low, denser or coarser alike (a denser face's nearest vertices are not neighbours, a coarser one's
+// are not mutual). `face_edge`: the median, over the mask's vertices, of the mean edge length at the
+// nearest face vertex, in units of S.
+float mesh_coincidence(const std::vector<glm::vec3>& x, const std::vector<uint32_t>& surface,
+                       const std::vector<glm::uvec3>& tris, const std::vector<glm::vec3>& rp,
+                       const PointTree& face_tree, const std::vector<std::vector<uint32_t>>& adjacent, float S,
+                       float* face_edge) {
+  *face_edge = 0.0f;
+  if (surface.empty() || rp.empty()) return 0.0f;
+  std::vector<uint32_t> slot(x.size(), ~0u);
+  std::vector<glm::vec3> sx;
+  for (uint32_t v : surface) {
+    slot[v] = uint32_t(sx.size());
+    sx.push_back(x[v]);
+  }
+  const PointTree mask_tree(sx);
+  std::vector<uint32_t> mate(x.size(), ~0u), near, back;
+  std::vector<float> lengths;
+  for (uint32_t v : surface) {
+    face_tree.nearest(x[v], 1, near);
+    if (near.empty()) continue;
+    const uint32_t q = near[0];
+    double sum = 0.0;
+    for (uint32_t r : adjacent[q]) sum += glm::length(rp[r] - rp[q]);
+    if (!adjacent[q].empty()) lengths.push_back(float(sum / double(adjacent[q].size())) / S);
+    mask_tree.nearest(rp[q], 1, back);
+    if (!back.empty() && surface[back[0]] == v) mate[v] = q;
+  }
+  *face_edge = median_of(std::move(lengths));
+  std::vector<std::pair<uint32_t, uint32_t>> edges;
+  for (const glm::uvec3& t : tris)
+    for (int e = 0; e < 3; ++e) {
+      const uint32_t a = t[e], c = t[(e + 1) % 3];
+      if (slot[a] != ~0u && slot[c] != ~0u) edges.emplace_back(std::min(a, c), std::max(a, c));
+    }
+  std::sort(edges.begin(), edges.end());
+  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  size_t kept = 0;
+  for (const auto& [a, c] : edges) {
+    if (mate[a] == ~0u || mate[c] == ~0u) continue;
+    const std::vector<uint32_t>& adj = adjacent[mate[a]];
+    if (std::find(adj.begin(), adj.end(), mate[c]) != adj.end()) ++kept;
+  }
+  return edges.empty() ? 0.0f : float(double(kept) / double(edges.size()));
+}
+
 glm::mat3 axis_rotation(int axis, float degrees) {
   glm::vec3 a(0.0f);
   a[axis] = 1.0f;
@@ -768,6 +848,10 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
       }
     }
   }
+  // Does the face share the template's mesh? (find_markers_among chooses the template by it.)
+  out.coincidence = mesh_coincidence(x, surface, maskle.triangles, rp, *fine.tree, adjacent, S, &out.face_edge);
+  out.counts.emplace_back("coincidence", out.coincidence);
+  out.counts.emplace_back("face_edge", out.face_edge);
   for (int k : order) {
     const uint32_t l = maskle.landmarks[k];
     const bool lip = k == upper_lip_top || k == upper_lip_bottom || k == lower_lip_top || k == lower_lip_bottom;
@@ -866,6 +950,70 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   }
   out.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   return out;
+}
+
+float template_edge_length(const Maskle& maskle) {
+  MarkerPoints lm;
+  for (int k = 0; k < marker_count; ++k) lm[k] = maskle.positions[maskle.landmarks[k]];
+  const float St = face_frame(lm).size;
+  std::vector<uint8_t> is_tongue(maskle.vertex_count(), 0);
+  for (uint32_t v : maskle.tongue) is_tongue[v] = 1;
+  const std::vector<float> e = mean_edge_lengths(maskle.positions, maskle.triangles);
+  std::vector<float> l;
+  for (uint32_t v = 0; v < maskle.vertex_count(); ++v)
+    if (!is_tongue[v] && e[v] > 0.0f) l.push_back(e[v] / St);
+  return median_of(std::move(l));
+}
+
+MarkerSearch find_markers_among(const TriMesh& face, const Maskle& first, const std::vector<MarkerTemplate>& others,
+                                const std::string& file, const MarkerSearchOptions& options) {
+  const Clock::time_point start = Clock::now();
+  MarkerSearch best;
+  bool found = false;
+  std::exception_ptr refused;
+  try {
+    best = find_markers(face, first, file, options);
+    found = true;
+  } catch (const Error& e) {
+    if (e.code() != ExitCode::fit || others.empty()) throw;
+    refused = std::current_exception();
+  }
+  std::vector<std::pair<std::string, double>> tried;
+  if (found) tried.emplace_back("coincidence_0", best.coincidence);
+  if (!found || best.coincidence < options.min_coincidence) {
+    bool chosen = false;
+    for (size_t i = 0; i < others.size(); ++i) {
+      const Maskle other = others[i].load();
+      // A face much denser or coarser than the template cannot share its mesh (a refused first
+      // search measured no edge length: every other template is tried).
+      if (found && best.face_edge > 0.0f) {
+        const float r = best.face_edge / std::max(1e-12f, template_edge_length(other));
+        tried.emplace_back("edge_ratio_" + std::to_string(i + 1), r);
+        if (!(r <= options.max_edge_ratio && r >= 1.0f / options.max_edge_ratio)) continue;
+      }
+      MarkerSearch s;
+      try {
+        s = find_markers(face, other, file, options);
+      } catch (const Error& e) {
+        if (e.code() != ExitCode::fit) throw;
+        continue;
+      }
+      tried.emplace_back("coincidence_" + std::to_string(i + 1), s.coincidence);
+      if (s.coincidence >= options.min_coincidence && (!chosen || s.coincidence > best.coincidence)) {
+        best = std::move(s);
+        best.template_index = uint32_t(i + 1);
+        chosen = found = true;
+      }
+    }
+  }
+  if (!found) std::rethrow_exception(refused);
+  size_t searched = 0;
+  for (const auto& t : tried) searched += t.first.rfind("coincidence_", 0) == 0;
+  best.counts.emplace_back("templates_searched", double(searched));
+  best.counts.insert(best.counts.end(), tried.begin(), tried.end());
+  best.counts.emplace_back("template", double(best.template_index));
+  best.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  return best;
 }
 
 }  // namespace maskle

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <string>
 
 #include <glm/geometric.hpp>
@@ -301,4 +302,148 @@ TEST(FindMarkers, EveryMakeHumanBenchFaceWithinFivePercent) {
     ++faces;
   }
   EXPECT_GE(faces, 10) << "the bench's ten MakeHuman faces";
+}
+
+namespace {
+
+// One 1 -> 4 midpoint subdivision (the example's vertices kept, one new vertex per edge): the same
+// surface as another mesh, whose edges no longer join the template's vertices.
+TriMesh subdivided(const TriMesh& m) {
+  TriMesh out;
+  out.positions = m.positions;
+  std::map<std::pair<uint32_t, uint32_t>, uint32_t> mid;
+  auto middle = [&](uint32_t a, uint32_t b) {
+    const auto key = std::make_pair(std::min(a, b), std::max(a, b));
+    const auto it = mid.find(key);
+    if (it != mid.end()) return it->second;
+    out.positions.push_back(0.5f * (m.positions[a] + m.positions[b]));
+    return mid[key] = uint32_t(out.positions.size() - 1);
+  };
+  for (const glm::uvec3& t : m.triangles) {
+    const uint32_t ab = middle(t.x, t.y), bc = middle(t.y, t.z), ca = middle(t.z, t.x);
+    out.triangles.push_back({t.x, ab, ca});
+    out.triangles.push_back({ab, t.y, bc});
+    out.triangles.push_back({ca, bc, t.z});
+    out.triangles.push_back({ab, bc, ca});
+  }
+  out.normals = vertex_normals(out.positions, out.triangles);
+  return out;
+}
+
+MarkerTemplate bundled_template(const std::string& file, int* loads = nullptr) {
+  const std::string path = root + "/maskles/" + file;
+  return {path, [path, loads]() {
+            if (loads) ++*loads;
+            return load_maskle(path);
+          }};
+}
+
+}  // namespace
+
+// The mesh coincidence (find_markers.h) with the default template: the MakeHuman examples share its
+// mesh (the neutral face, and the caricature's other shape of it), the neutral face subdivided
+// once (the same surface, another mesh) does not.
+TEST(FindMarkers, MeshCoincidenceSeesTheTemplatesMesh) {
+  const FaceScene neutral = load_face(root + "/examples/mh_neutral/face.glb");
+  const FaceScene caricature = load_face(root + "/examples/mh_caricature/face.glb");
+  const float shared = find_markers(neutral.mesh, default_maskle(), "neutral").coincidence;
+  const float shape = find_markers(caricature.mesh, default_maskle(), "caricature").coincidence;
+  const float other = find_markers(subdivided(neutral.mesh), default_maskle(), "subdivided").coincidence;
+  std::printf("coincidence: neutral %.3f caricature %.3f subdivided %.3f\n", shared, shape, other);
+  EXPECT_GE(shared, 0.9f) << "the template's own mesh";
+  EXPECT_GE(shape, MarkerSearchOptions().min_coincidence) << "the template's mesh in another shape";
+  EXPECT_LE(other, 0.2f) << "the same surface as another (denser) mesh";
+}
+
+// The template chosen among several: a face that shares the default template's mesh, searched with
+// the paper Maskle (90 vertices, another mesh) first, gets the default as template, and its markers.
+TEST(FindMarkers, AmongTemplatesTheOneWhoseMeshTheFaceShares) {
+  const std::string dir = root + "/examples/mh_neutral";
+  const FaceScene f = load_face(dir + "/face.glb");
+  const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
+  const Maskle paper = load_maskle(root + "/maskles/paper.glb");
+  MarkerSearchOptions o;
+  o.max_edge_ratio = 100.0f;  // the paper Maskle's few vertices are far coarser than any face
+  MarkerSearch s;
+  try {
+    s = find_markers_among(f.mesh, paper, {bundled_template("default.glb")}, dir, o);
+  } catch (const Error& e) {
+    FAIL() << e.what();
+  }
+  EXPECT_EQ(s.template_index, 1u) << "the default template (the face shares its mesh)";
+  EXPECT_GE(s.coincidence, o.min_coincidence);
+  const MarkerSearch d = find_markers(f.mesh, default_maskle(), dir);
+  for (int k = 0; k < marker_count; ++k) {
+    EXPECT_EQ(s.markers[k], d.markers[k]) << marker_names()[k] << ": as the default template finds it";
+    EXPECT_LE(glm::length(f.mesh.positions[s.markers[k]] - f.mesh.positions[mk[k]]),
+              0.05f * glm::length(f.mesh.positions[mk[eye_left_outer]] - f.mesh.positions[mk[eye_right_outer]]))
+        << marker_names()[k];
+  }
+}
+
+// A face that shares the first template's mesh: the others are not even loaded, and the markers are
+// the first template's. A face of another mesh far denser than the other template (the example
+// subdivided against the paper Maskle) skips it by the edge ratio: the first template's markers.
+TEST(FindMarkers, AmongTemplatesTheFirstStandsUnlessAnotherCoincides) {
+  const FaceScene f = load_face(root + "/examples/mh_caricature/face.glb");
+  int loads = 0;
+  const MarkerSearch s = find_markers_among(f.mesh, default_maskle(), {bundled_template("paper.glb", &loads)}, "car");
+  EXPECT_EQ(loads, 0) << "the face shares the first template's mesh: no other is tried";
+  EXPECT_EQ(s.template_index, 0u);
+  EXPECT_EQ(s.markers, find_markers(f.mesh, default_maskle(), "car").markers);
+
+  const TriMesh dense = subdivided(load_face(root + "/examples/mh_neutral/face.glb").mesh);
+  const MarkerSearch t = find_markers_among(dense, default_maskle(), {bundled_template("paper.glb", &loads)}, "dense");
+  EXPECT_EQ(t.template_index, 0u);
+  EXPECT_EQ(t.markers, find_markers(dense, default_maskle(), "dense").markers);
+  double searched = 0.0;
+  for (const auto& [name, value] : t.counts)
+    if (name == "templates_searched") searched = value;
+  EXPECT_EQ(searched, 1.0) << "the paper Maskle's edges are far longer than the face's: not searched";
+}
+
+// The Bento head of the bench data (skipped without it) and the template chosen among the bundled
+// Maskles: it shares the mesh of maskles/bento_ruth2.glb, which finds its markers (the default
+// template puts the mouth corners 15% off, BentoHeadWithTheDefaultTemplate); every marker within
+// 10% of the eye distance. Rotated and in centimetres alike.
+TEST(FindMarkers, BentoHeadChoosesTheBentoTemplate) {
+  const std::string dir = test::bench_dir() + "/cases/bento_ruth2";
+  if (test::bench_dir().empty() || !std::filesystem::exists(dir))
+    GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
+  const FaceScene f = load_face(dir + "/face.glb");
+  const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
+  for (const bool move : {false, true}) {
+    const TriMesh face = move ? moved(f.mesh, rotation(-20, 18, 0), 100.0f, {-7, 150, 0}) : f.mesh;
+    MarkerSearch s;
+    try {
+      s = find_markers_among(face, default_maskle(), {bundled_template("bento_ruth2.glb")}, dir);
+    } catch (const Error& e) {
+      FAIL() << e.what();
+    }
+    EXPECT_EQ(s.template_index, 1u) << "the Bento Maskle";
+    EXPECT_GE(s.coincidence, MarkerSearchOptions().min_coincidence);
+    const float eye = glm::length(face.positions[mk[eye_left_outer]] - face.positions[mk[eye_right_outer]]);
+    for (int k = 0; k < marker_count; ++k)
+      EXPECT_LE(glm::length(face.positions[s.markers[k]] - face.positions[mk[k]]), 0.10f * eye)
+          << (move ? "moved: " : "") << marker_names()[k];
+  }
+}
+
+// The MakeHuman faces of the bench data (skipped without it) with the Bento Maskle as the other
+// template: none shares its mesh, each keeps the default template's markers.
+TEST(FindMarkers, MakeHumanBenchFacesKeepTheDefaultTemplate) {
+  const std::string dir = test::bench_dir();
+  if (dir.empty() || !std::filesystem::exists(dir + "/cases/mh_asian_male_old"))
+    GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
+  int faces = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir + "/cases")) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind("mh_", 0) != 0) continue;
+    const FaceScene f = load_face(entry.path().string() + "/face.glb");
+    const MarkerSearch s = find_markers_among(f.mesh, default_maskle(), {bundled_template("bento_ruth2.glb")}, name);
+    EXPECT_EQ(s.template_index, 0u) << name;
+    EXPECT_EQ(s.markers, find_markers(f.mesh, default_maskle(), name).markers) << name;
+    ++faces;
+  }
+  EXPECT_GE(faces, 10);
 }

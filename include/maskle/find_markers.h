@@ -3,6 +3,7 @@
 // its landmarks off the fitted mask (docs/algorithms/find-markers.md).
 #pragma once
 #include <array>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -22,10 +23,18 @@ struct MarkerSearchOptions {
   float max_rotation_degrees = 20.0f;
   // The face is refused (Error(fit)) when the rigid fit of the mask is worse than these (face-size
   // units S = mouth centre to eye centre; set from the bench faces with a wide margin, see the doc).
-  float max_residual = 0.09f;   // rms point-to-plane distance of the matched mask samples / S
-  float max_unmatched = 0.25f;  // fraction of mask samples without a compatible face point
+  float max_residual = 0.09f;    // rms point-to-plane distance of the matched mask samples / S
+  float max_unmatched = 0.25f;   // fraction of mask samples without a compatible face point
   float min_confidence = 0.35f;  // any marker below: refused
-  bool refine = true;           // non-rigid registration after the rigid fit (off: rigid only)
+  bool refine = true;            // non-rigid registration after the rigid fit (off: rigid only)
+  // find_markers_among: the face shares a template's mesh when at least this fraction of the
+  // registered mask's edges lie on face edges (MarkerSearch::coincidence; measured: 0.946-0.975 for
+  // the Bento Maskle on the Ruth2 head and its warps, at most 0.39 for it on MakeHuman faces).
+  float min_coincidence = 0.65f;
+  // find_markers_among tries another template only when the face's edges under the first mask are
+  // within this factor of the other template's (relative to each one's face size): a face much
+  // denser or coarser than a template cannot share its mesh.
+  float max_edge_ratio = 3.0f;
 };
 
 struct MarkerSearch {
@@ -39,6 +48,11 @@ struct MarkerSearch {
   glm::vec3 translation{0.0f};
   float face_size = 0.0f;   // S of the found markers (world units)
   uint32_t hypotheses = 0;  // rigid-fit starts tried
+  // The fraction of the registered mask's edges whose ends are mutual nearest neighbours of two face
+  // vertices joined by a face edge: near 1 when the face shares the template's mesh (warped or not).
+  float coincidence = 0.0f;
+  float face_edge = 0.0f;       // median edge length of the face under the mask / S
+  uint32_t template_index = 0;  // find_markers_among: 0 the first template, i the (i-1)-th other
   double seconds = 0.0;
   std::vector<std::pair<std::string, double>> counts;  // stage statistics, in order (for -v / --report)
   std::vector<std::string> warnings;
@@ -51,5 +65,26 @@ struct MarkerSearch {
 // below options.min_confidence, or the markers found fail check_marker_geometry.
 MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::string& file,
                           const MarkerSearchOptions& options = {});
+
+// The template's median edge length (the mean at each mask vertex, tongue left out) over its face
+// size S (landmarks' face_frame): what MarkerSearch::face_edge is compared with.
+float template_edge_length(const Maskle& maskle);
+
+// Another template for find_markers_among, loaded only when it is tried.
+struct MarkerTemplate {
+  std::string name;              // for messages and reports (e.g. its path)
+  std::function<Maskle()> load;  // throws Error like load_maskle
+};
+
+// The automatic choice of the template (docs/algorithms/find-markers.md, "Which template"):
+// find_markers with `first`; when the face does not share its mesh (coincidence below
+// options.min_coincidence) or is refused, each of `others` whose edge length is within
+// options.max_edge_ratio of the face's is searched too, and the one whose mesh the face shares
+// (highest coincidence, at least min_coincidence) wins. Otherwise the first template's result
+// stands (or its refusal is thrown). MarkerSearch::template_index names the template used; the
+// search's counts say how many were searched ("templates_searched"), each one's coincidence
+// ("coincidence_i") and edge ratio ("edge_ratio_i").
+MarkerSearch find_markers_among(const TriMesh& face, const Maskle& first, const std::vector<MarkerTemplate>& others,
+                                const std::string& file, const MarkerSearchOptions& options = {});
 
 }  // namespace maskle

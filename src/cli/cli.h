@@ -32,6 +32,11 @@ void print_marker_search(const MarkerSearch& search);
 // then ../share/maskle/maskles/ (installed), then the source tree. Throws Error(input) if none.
 std::string default_maskle_path(const std::string& file = "default.glb");
 
+// The other bundled Maskles that `markers` and `fit` without -m try as the marker template when the
+// user gave no --maskle and the face does not share the default Maskle's mesh (find_markers_among):
+// maskles/bento_ruth2.glb, when it is found (name: its path).
+std::vector<MarkerTemplate> bundled_marker_templates();
+
 // A progress line on stderr when it is a terminal (overwritten in place); nothing otherwise.
 Progress terminal_progress(bool enabled);
 

@@ -100,15 +100,32 @@ int run_fit(const FitArgs& a) {
   options = with_maskle_settings(options, maskle);
   if (a.smooth >= 0) options.smooth.iterations = a.smooth;  // the command line overrides the Maskle's settings
   MarkerSearch search;
+  std::string search_template_path = maskle_path;
+  std::string template_warning;
   if (a.markers.empty()) {
-    search = search_markers(face.mesh, face.path, maskle, stages, progress);
+    // No --maskle: the marker template is chosen among the bundled Maskles (find_markers_among); the
+    // fit keeps the default Maskle, with a warning when the face shares another bundled one's mesh.
+    const std::vector<MarkerTemplate> others =
+        a.maskle.empty() ? bundled_marker_templates() : std::vector<MarkerTemplate>{};
+    search = search_markers(face.mesh, face.path, maskle, stages, progress, others);
     markers = search.markers;
+    search_template_path = search_template(search, maskle_path, others);
+    if (search.template_index > 0) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.2f", double(search.coincidence));
+      template_warning = "the face shares the mesh of " + search_template_path + " (mesh coincidence " + buf +
+                         "): the markers were found with it as template, and it is the Maskle for this head "
+                         "(--maskle " +
+                         search_template_path + "); the fit uses " + maskle_path;
+    }
   }
   const nlohmann::ordered_json settings = settings_json(a.method, a.transfer, a.threads, options);
   if (a.verbose) {
-    std::fprintf(stderr, "maskle fit: input %s (mesh '%s', node %d), markers %s, maskle %s\n", a.input.c_str(),
-                 face.mesh_name.c_str(), face.node, a.markers.empty() ? "found automatically" : a.markers.c_str(),
-                 maskle_path.c_str());
+    std::fprintf(
+        stderr, "maskle fit: input %s (mesh '%s', node %d), markers %s, maskle %s\n", a.input.c_str(),
+        face.mesh_name.c_str(), face.node,
+        a.markers.empty() ? ("found automatically, template " + search_template_path).c_str() : a.markers.c_str(),
+        maskle_path.c_str());
     if (a.markers.empty()) print_marker_search(search);
     std::fprintf(stderr, "settings: %s\n", settings_line(settings).c_str());
   }
@@ -117,6 +134,7 @@ int run_fit(const FitArgs& a) {
   warnings.insert(warnings.end(), search.warnings.begin(), search.warnings.end());
 
   FitResult result = fit_face(face.mesh, face.path, markers, maskle, options, progress);
+  if (!template_warning.empty()) result.warnings.insert(result.warnings.begin(), template_warning);
   stages.insert(stages.end(), result.stages.begin(), result.stages.end());
   warnings.insert(warnings.end(), result.warnings.begin(), result.warnings.end());
 
@@ -148,6 +166,7 @@ int run_fit(const FitArgs& a) {
     header.input = a.input;
     header.markers = a.markers;
     header.search = a.markers.empty() ? &search : nullptr;
+    header.search_template = search_template_path;
     header.maskle = maskle_path;
     header.output = a.output;
     write_json(a.report, fit_report_json(header, settings, result, stages, result.warnings, total));

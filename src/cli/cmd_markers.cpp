@@ -21,6 +21,20 @@ void print_marker_search(const MarkerSearch& s) {
   std::fprintf(stderr, "%s\n", line.c_str());
 }
 
+std::vector<MarkerTemplate> bundled_marker_templates() {
+  std::vector<MarkerTemplate> out;
+  for (const char* file : {"bento_ruth2.glb"}) {
+    std::string path;
+    try {
+      path = default_maskle_path(file);
+    } catch (const Error&) {
+      continue;  // not bundled with this installation
+    }
+    out.push_back({path, [path]() { return load_maskle(path); }});
+  }
+  return out;
+}
+
 namespace {
 
 struct MarkersArgs {
@@ -48,7 +62,11 @@ int run_markers(const MarkersArgs& a) {
     count_loaded(st, face, maskle);
   }
   for (const std::string& w : face.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
-  const MarkerSearch s = search_markers(face.mesh, face.path, maskle, stages, progress);
+  // No --maskle: the template is chosen among the bundled Maskles (find_markers_among).
+  const std::vector<MarkerTemplate> others =
+      a.maskle.empty() ? bundled_marker_templates() : std::vector<MarkerTemplate>{};
+  const MarkerSearch s = search_markers(face.mesh, face.path, maskle, stages, progress, others);
+  const std::string used = search_template(s, maskle_path, others);
   for (const std::string& w : s.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
   {
     StageTimer st(stages, progress, "write");
@@ -61,8 +79,9 @@ int run_markers(const MarkersArgs& a) {
   }
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (a.verbose) {
-    std::fprintf(stderr, "maskle markers: input %s (mesh '%s', node %d), template %s\n", a.input.c_str(),
-                 face.mesh_name.c_str(), face.node, maskle_path.c_str());
+    std::fprintf(stderr, "maskle markers: input %s (mesh '%s', node %d), template %s (mesh coincidence %.3f%s)\n",
+                 a.input.c_str(), face.mesh_name.c_str(), face.node, used.c_str(), double(s.coincidence),
+                 s.template_index > 0 ? "; chosen: the face shares its mesh" : "");
     print_marker_search(s);
     print_stages(stages);
     std::fprintf(stderr, "total: %.3f s\n", total);
@@ -73,7 +92,7 @@ int run_markers(const MarkersArgs& a) {
     doc["input"] = a.input;
     doc["maskle"] = maskle_path;
     doc["output"] = a.output;
-    doc["marker_search"] = marker_search_json(s);
+    doc["marker_search"] = marker_search_json(s, used);
     doc["stages"] = stages_json(stages);
     doc["total_seconds"] = total;
     write_json(a.report, doc);
@@ -90,7 +109,8 @@ Command add_markers(CLI::App& root) {
       "markers", "Find the ten markers on a face automatically and write them as markers JSON (docs/formats.md)");
   c->add_option("-i,--input", args->input, "Face (.glb or .gltf)")->required()->group("Input");
   c->add_option("--maskle", args->maskle,
-                "Maskle whose mask and landmarks are the template; default: the bundled maskles/default.glb")
+                "Maskle whose mask and landmarks are the template; default: the bundled maskles/default.glb, or "
+                "another bundled Maskle whose mesh the face shares (maskles/bento_ruth2.glb)")
       ->group("Input");
   CLI::Option* mesh =
       c->add_option("--mesh", args->mesh, "Name of the face mesh; default: the largest triangle mesh")->group("Input");

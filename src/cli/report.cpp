@@ -8,9 +8,10 @@
 namespace maskle::cli {
 
 MarkerSearch search_markers(const TriMesh& face, const std::string& file, const Maskle& maskle,
-                            std::vector<StageReport>& stages, const Progress& progress) {
+                            std::vector<StageReport>& stages, const Progress& progress,
+                            const std::vector<MarkerTemplate>& others) {
   StageTimer st(stages, progress, "markers");
-  MarkerSearch s = find_markers(face, maskle, file);
+  MarkerSearch s = others.empty() ? find_markers(face, maskle, file) : find_markers_among(face, maskle, others, file);
   float lowest = 1.0f;
   for (float c : s.confidence) lowest = std::min(lowest, c);
   for (const auto& [name, value] : s.counts) st.count(name, value);
@@ -18,7 +19,12 @@ MarkerSearch search_markers(const TriMesh& face, const std::string& file, const 
   return s;
 }
 
-nlohmann::ordered_json marker_search_json(const MarkerSearch& s) {
+std::string search_template(const MarkerSearch& s, const std::string& first,
+                            const std::vector<MarkerTemplate>& others) {
+  return s.template_index == 0 || s.template_index > others.size() ? first : others[s.template_index - 1].name;
+}
+
+nlohmann::ordered_json marker_search_json(const MarkerSearch& s, const std::string& template_path) {
   nlohmann::ordered_json j;
   nlohmann::ordered_json markers;
   for (int k = 0; k < marker_count; ++k) {
@@ -35,6 +41,8 @@ nlohmann::ordered_json marker_search_json(const MarkerSearch& s) {
   for (int c = 0; c < 3; ++c) axes[names[c]] = {s.orientation[c].x, s.orientation[c].y, s.orientation[c].z};
   j["axes"] = axes;
   j["hypotheses"] = s.hypotheses;
+  j["template"] = template_path;
+  j["coincidence"] = s.coincidence;
   j["warnings"] = s.warnings;
   return j;
 }
@@ -85,7 +93,7 @@ nlohmann::ordered_json fit_report_json(const FitReportHeader& h, const nlohmann:
   doc["input"] = h.input;
   if (h.search) {
     doc["markers"] = nullptr;
-    doc["marker_search"] = marker_search_json(*h.search);
+    doc["marker_search"] = marker_search_json(*h.search, h.search_template);
   } else {
     doc["markers"] = h.markers;
   }

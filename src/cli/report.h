@@ -14,12 +14,19 @@
 namespace maskle::cli {
 
 // The automatic marker search as `maskle markers` and `maskle fit` without -m run it: inside a
-// "markers" stage (its counts: the search's measures and the lowest confidence). Throws
-// Error(fit) when no face is found (find_markers.h). `file` names the face in errors.
+// "markers" stage (its counts: the search's measures and the lowest confidence). With `others`
+// (the other bundled Maskles, when the user gave no Maskle) the template is chosen among `maskle`
+// and them (find_markers_among). Throws Error(fit) when no face is found (find_markers.h). `file`
+// names the face in errors.
 MarkerSearch search_markers(const TriMesh& face, const std::string& file, const Maskle& maskle,
-                            std::vector<StageReport>& stages, const Progress& progress);
-// The markers found (vertex, position, confidence), the search's measures, for --report.
-nlohmann::ordered_json marker_search_json(const MarkerSearch& search);
+                            std::vector<StageReport>& stages, const Progress& progress,
+                            const std::vector<MarkerTemplate>& others = {});
+// The template a search used: `first` (the Maskle's path) for template 0, else the other's name.
+std::string search_template(const MarkerSearch& search, const std::string& first,
+                            const std::vector<MarkerTemplate>& others);
+// The markers found (vertex, position, confidence), the search's measures and the template used
+// (a path), for --report.
+nlohmann::ordered_json marker_search_json(const MarkerSearch& search, const std::string& template_path);
 
 // The counts of the load stage of a fit: the face's vertices, triangles and normals, the Maskle's
 // vertices, triangles and joints.
@@ -39,6 +46,7 @@ nlohmann::ordered_json settings_json(const std::string& method, const std::strin
 struct FitReportHeader {
   nlohmann::ordered_json input, markers, maskle, output;
   const MarkerSearch* search = nullptr;
+  std::string search_template;  // the template the search used (search_template)
 };
 // The --report document: maskle_version, input, markers, [marker_search], maskle, output, settings,
 // placement, stages, joints, warnings, total_seconds.

@@ -217,6 +217,7 @@ void finish_fit(Rig& rig, const std::string& file, const Maskle& maskle, bool se
     rig.markers = rig.search->markers;
     rig.all_warnings.insert(rig.all_warnings.end(), rig.search->warnings.begin(), rig.search->warnings.end());
     rig.header.search = &*rig.search;
+    rig.header.search_template = rig.header.maskle.is_string() ? rig.header.maskle.get<std::string>() : "";
   }
   rig.result = fit_face(mesh, file, rig.markers, maskle, options, progress);
   rig.stages.insert(rig.stages.end(), rig.result.stages.begin(), rig.result.stages.end());
@@ -565,7 +566,8 @@ for a bad file.)doc");
       "marker_search",
       [](const py::object& face, const py::object& maskle, int threads, const std::optional<std::string>& mesh,
          const std::optional<std::string>& node) {
-    return to_python(cli::marker_search_json(search_face(face, maskle, threads, mesh, node)));
+    const MarkerSearch s = search_face(face, maskle, threads, mesh, node);
+    return to_python(cli::marker_search_json(s, maskle_arg(maskle)));
       },
       py::arg("face"), py::arg("maskle") = py::none(), py::arg("threads") = 0, py::kw_only(),
       py::arg("mesh") = py::none(), py::arg("node") = py::none(),
@@ -573,7 +575,9 @@ for a bad file.)doc");
 
 The automatic marker search in full, the "marker_search" block of `maskle markers --report`:
 {"markers": {name: {"vertex", "position", "confidence"}}, "residual_face_units",
-"unmatched_fraction", "face_size", "axes", "hypotheses", "warnings"}. Raises as find_markers().)doc");
+"unmatched_fraction", "face_size", "axes", "hypotheses", "template", "coincidence", "warnings"}
+(template: the Maskle searched with; coincidence: the fraction of its mask's edges on face edges).
+Raises as find_markers().)doc");
 
   m.def(
       "compare",

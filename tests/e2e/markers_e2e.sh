@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # End-to-end tests of the automatic markers: `maskle markers` on the bundled examples, a rotated
 # face in centimetres and (with the benchmark cases) a full body, each within 5% of the outer-eye
-# distance of the given markers; faces that are not faces refused with exit 3 and one line;
+# distance of the given markers; the Bento head (with the benchmark cases) gets the Bento Maskle as
+# template, within 10%; faces that are not faces refused with exit 3 and one line;
 # `fit` without -m and a batch manifest without markers. Usage: markers_e2e.sh MASKLE_BINARY PROJECT_ROOT
 set -uo pipefail
 source "$(dirname "$0")/lib.sh"
@@ -43,6 +44,36 @@ if (names.length !== 10) { console.error("markers: " + names); process.exit(1); 
 for (const k of names) if (!(m[k].confidence > 0 && m[k].confidence <= 1)) { console.error(k); process.exit(1); }
 if (!r.stages.some((s) => s.name === "markers")) process.exit(1);' "$tmp/markers_report.json" &&
   pass "report: ten markers with confidences, the markers stage" || fail "report $(head -c 400 "$tmp/markers_report.json")"
+
+node -e '
+const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
+if (!r.marker_search.template.endsWith("maskles/default.glb") || !(r.marker_search.coincidence > 0.9)) process.exit(1);' \
+  "$tmp/markers_report.json" && pass "report: the default template, the face shares its mesh" ||
+  fail "report template $(head -c 400 "$tmp/markers_report.json")"
+
+# --- the template chosen among the bundled Maskles: the Bento head shares maskles/bento_ruth2.glb's mesh
+if [ -d "$bench/cases/bento_ruth2" ]; then
+  bt=$bench/cases/bento_ruth2
+  expect 0 "markers on the Bento head, template chosen" "template .*bento_ruth2.glb" -- "$bin" markers -i "$bt/face.glb" \
+    -o "$tmp/bento.json" --report "$tmp/bento_report.json" -v
+  node "$here/markers_check.js" "$bt/face.glb" "$bt/markers.json" "$tmp/bento.json" 10 >"$tmp/check" 2>&1 &&
+    pass "Bento head within 10%: $(cat "$tmp/check")" || fail "Bento head: $(cat "$tmp/check")"
+  node -e '
+const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
+if (!r.marker_search.template.endsWith("maskles/bento_ruth2.glb")) process.exit(1);' "$tmp/bento_report.json" &&
+    pass "report: the Bento template" || fail "Bento report $(head -c 400 "$tmp/bento_report.json")"
+  expect 0 "markers on the Bento head with --maskle: no choice" "template .*default.glb" -- "$bin" markers \
+    -i "$bt/face.glb" -o "$tmp/bento_default.json" --maskle "$root/maskles/default.glb" -v
+  expect 0 "fit without -m on the Bento head warns of its Maskle" "maskles/bento_ruth2.glb" -- "$bin" fit \
+    -i "$bt/face.glb" -o "$tmp/bento.glb" --report "$tmp/bento_fit.json"
+  node -e '
+const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
+if (!r.marker_search.template.endsWith("maskles/bento_ruth2.glb") || !r.maskle.endsWith("default.glb")) process.exit(1);
+if (!r.warnings.some((w) => w.includes("maskles/bento_ruth2.glb"))) process.exit(1);' "$tmp/bento_fit.json" &&
+    pass "fit report: Bento template, default Maskle, the warning" || fail "Bento fit report $(head -c 600 "$tmp/bento_fit.json")"
+else
+  echo "skip Bento template: no benchmark cases at $bench (MASKLE_BENCH_DIR)"
+fi
 
 # --- not a face: exit 3, one line naming the file, nothing written
 expect 3 "face seen from behind refused" "no face found" -- "$bin" markers -i "$tmp/from_behind.glb" -o "$tmp/x.glb"
