@@ -101,7 +101,7 @@ int run_fit(const FitArgs& a) {
   if (a.smooth >= 0) options.smooth.iterations = a.smooth;  // the command line overrides the Maskle's settings
   MarkerSearch search;
   std::string search_template_path = maskle_path;
-  std::string template_warning;
+  std::string choice_warning;
   if (a.markers.empty()) {
     // No --maskle: the marker template is chosen among the bundled Maskles (find_markers_among); the
     // fit keeps the default Maskle, with a warning when the face shares another bundled one's mesh.
@@ -110,14 +110,7 @@ int run_fit(const FitArgs& a) {
     search = search_markers(face.mesh, face.path, maskle, stages, progress, others);
     markers = search.markers;
     search_template_path = search_template(search, maskle_path, others);
-    if (search.template_index > 0) {
-      char buf[64];
-      std::snprintf(buf, sizeof buf, "%.2f", double(search.coincidence));
-      template_warning = "the face shares the mesh of " + search_template_path + " (mesh coincidence " + buf +
-                         "): the markers were found with it as template, and it is the Maskle for this head "
-                         "(--maskle " +
-                         search_template_path + "); the fit uses " + maskle_path;
-    }
+    choice_warning = cli::template_warning(search, search_template_path, maskle_path);
   }
   const nlohmann::ordered_json settings = settings_json(a.method, a.transfer, a.threads, options);
   if (a.verbose) {
@@ -134,7 +127,7 @@ int run_fit(const FitArgs& a) {
   warnings.insert(warnings.end(), search.warnings.begin(), search.warnings.end());
 
   FitResult result = fit_face(face.mesh, face.path, markers, maskle, options, progress);
-  if (!template_warning.empty()) result.warnings.insert(result.warnings.begin(), template_warning);
+  if (!choice_warning.empty()) result.warnings.insert(result.warnings.begin(), choice_warning);
   stages.insert(stages.end(), result.stages.begin(), result.stages.end());
   warnings.insert(warnings.end(), result.warnings.begin(), result.warnings.end());
 

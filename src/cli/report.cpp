@@ -2,6 +2,7 @@
 #include "report.h"
 
 #include <algorithm>
+#include <cstdio>
 
 #include "maskle/gltf_io.h"
 
@@ -22,6 +23,15 @@ MarkerSearch search_markers(const TriMesh& face, const std::string& file, const 
 std::string search_template(const MarkerSearch& s, const std::string& first,
                             const std::vector<MarkerTemplate>& others) {
   return s.template_index == 0 || s.template_index > others.size() ? first : others[s.template_index - 1].name;
+}
+
+std::string template_warning(const MarkerSearch& s, const std::string& template_path, const std::string& maskle_path) {
+  if (s.template_index == 0) return "";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.2f", double(s.coincidence));
+  return "the face shares the mesh of " + template_path + " (mesh coincidence " + buf +
+         "): the markers were found with it as template, and it is the Maskle for this head (--maskle " +
+         template_path + "); the fit uses " + maskle_path;
 }
 
 nlohmann::ordered_json marker_search_json(const MarkerSearch& s, const std::string& template_path) {

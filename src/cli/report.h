@@ -24,6 +24,10 @@ MarkerSearch search_markers(const TriMesh& face, const std::string& file, const 
 // The template a search used: `first` (the Maskle's path) for template 0, else the other's name.
 std::string search_template(const MarkerSearch& search, const std::string& first,
                             const std::vector<MarkerTemplate>& others);
+// `fit` without -m when the search chose another template than the fit's Maskle (template_index > 0):
+// the warning that the face shares that template's mesh and it is the head's Maskle; "" otherwise.
+std::string template_warning(const MarkerSearch& search, const std::string& template_path,
+                             const std::string& maskle_path);
 // The markers found (vertex, position, confidence), the search's measures and the template used
 // (a path), for --report.
 nlohmann::ordered_json marker_search_json(const MarkerSearch& search, const std::string& template_path);

@@ -67,8 +67,7 @@ std::string module_dir() {
 
 // The bundled default Maskle, looked for as the CLI does but from the module: $MASKLE_MASKLES, a
 // maskles/ folder beside the extension, the installed share/maskle/maskles, the source tree.
-std::string default_maskle_path() {
-  const std::string file = "default.glb";
+std::string default_maskle_path(const std::string& file = "default.glb") {
   std::vector<std::string> candidates;
   if (const char* env = std::getenv("MASKLE_MASKLES")) candidates.push_back(std::string(env) + "/" + file);
   candidates.push_back(module_dir() + "/maskles/" + file);
@@ -96,6 +95,23 @@ std::string path_arg(const py::handle& value, const char* what) {
 
 std::string maskle_arg(const py::object& value) {
   return value.is_none() ? default_maskle_path() : path_arg(value, "maskle");
+}
+
+// No maskle given: the other bundled Maskles the marker search tries as template (as the CLI's
+// bundled_marker_templates: maskles/bento_ruth2.glb when found; find_markers_among).
+std::vector<MarkerTemplate> marker_templates(const py::object& maskle_value) {
+  std::vector<MarkerTemplate> out;
+  if (!maskle_value.is_none()) return out;
+  for (const char* file : {"bento_ruth2.glb"}) {
+    std::string path;
+    try {
+      path = default_maskle_path(file);
+    } catch (const Error&) {
+      continue;
+    }
+    out.push_back({path, [path]() { return load_maskle(path); }});
+  }
+  return out;
 }
 
 // The markers argument before the face is loaded: a file, a dict of the ten names (or a markers
@@ -209,17 +225,22 @@ struct Rig {
 
 // The common tail of fit and fit_arrays (the GIL released): the marker search when there are no
 // markers, the pipeline, the dense weights of the skin as written.
-void finish_fit(Rig& rig, const std::string& file, const Maskle& maskle, bool search, const FitOptions& options) {
+void finish_fit(Rig& rig, const std::string& file, const Maskle& maskle, bool search, const FitOptions& options,
+                const std::vector<MarkerTemplate>& others) {
   const Progress& progress = no_progress;
   const TriMesh& mesh = rig.face_mesh();
+  std::string choice_warning;
   if (search) {
-    rig.search = cli::search_markers(mesh, file, maskle, rig.stages, progress);
+    rig.search = cli::search_markers(mesh, file, maskle, rig.stages, progress, others);
     rig.markers = rig.search->markers;
     rig.all_warnings.insert(rig.all_warnings.end(), rig.search->warnings.begin(), rig.search->warnings.end());
     rig.header.search = &*rig.search;
-    rig.header.search_template = rig.header.maskle.is_string() ? rig.header.maskle.get<std::string>() : "";
+    const std::string maskle_path = rig.header.maskle.is_string() ? rig.header.maskle.get<std::string>() : "";
+    rig.header.search_template = cli::search_template(*rig.search, maskle_path, others);
+    choice_warning = cli::template_warning(*rig.search, rig.header.search_template, maskle_path);
   }
   rig.result = fit_face(mesh, file, rig.markers, maskle, options, progress);
+  if (!choice_warning.empty()) rig.result.warnings.insert(rig.result.warnings.begin(), choice_warning);
   rig.stages.insert(rig.stages.end(), rig.result.stages.begin(), rig.result.stages.end());
   rig.warnings = rig.result.warnings;
   rig.all_warnings.insert(rig.all_warnings.end(), rig.warnings.begin(), rig.warnings.end());
@@ -233,6 +254,7 @@ std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_a
   const std::string input = path_arg(face_arg, "face");
   const MarkersArg markers_in = markers_arg(markers_arg_in);
   const std::string maskle_path = maskle_arg(maskle_arg_in);
+  const std::vector<MarkerTemplate> others = marker_templates(maskle_arg_in);  // no maskle: the choice
   FitOptions options = options_for(method, transfer, smooth, force);
   check_threads(threads);
   if (mesh_name && node_name) throw Error(ExitCode::usage, "", "node", "give mesh or node, not both");
@@ -265,7 +287,7 @@ std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_a
     options = with_maskle_settings(options, maskle);
     if (smooth) options.smooth.iterations = *smooth;  // an argument given overrides the Maskle's settings
     rig->settings = cli::settings_json(method, transfer, threads, options);
-    finish_fit(*rig, face.path, maskle, markers_in.kind == MarkersArg::search, options);
+    finish_fit(*rig, face.path, maskle, markers_in.kind == MarkersArg::search, options, others);
     rig->seconds = seconds_since(t0);
   }
   return rig;
@@ -332,6 +354,7 @@ std::shared_ptr<Rig> fit_arrays(const py::object& positions, const py::object& t
                                 std::optional<int> smooth, bool force) {
   const MarkersArg markers_in = markers_arg(markers_arg_in);
   const std::string maskle_path = maskle_arg(maskle_arg_in);
+  const std::vector<MarkerTemplate> others = marker_templates(maskle_arg_in);  // no maskle: the choice
   FitOptions options = options_for(method, transfer, smooth, force);
   check_threads(threads);
   auto rig = std::make_shared<Rig>();
@@ -360,7 +383,7 @@ std::shared_ptr<Rig> fit_arrays(const py::object& positions, const py::object& t
     options = with_maskle_settings(options, maskle);
     if (smooth) options.smooth.iterations = *smooth;  // an argument given overrides the Maskle's settings
     rig->settings = cli::settings_json(method, transfer, threads, options);
-    finish_fit(*rig, "arrays", maskle, markers_in.kind == MarkersArg::search, options);
+    finish_fit(*rig, "arrays", maskle, markers_in.kind == MarkersArg::search, options, others);
     rig->seconds = seconds_since(t0);
   }
   return rig;
@@ -424,10 +447,13 @@ py::array joint_positions_array(const Rig& rig) {
   return a;
 }
 
+// The marker search of `maskle markers`; `template_path`, when given, receives the template used.
 MarkerSearch search_face(const py::object& face_arg, const py::object& maskle_arg_in, int threads,
-                         const std::optional<std::string>& mesh_name, const std::optional<std::string>& node_name) {
+                         const std::optional<std::string>& mesh_name, const std::optional<std::string>& node_name,
+                         std::string* template_path = nullptr) {
   const std::string input = path_arg(face_arg, "face");
   const std::string maskle_path = maskle_arg(maskle_arg_in);
+  const std::vector<MarkerTemplate> others = marker_templates(maskle_arg_in);  // no maskle: the choice
   check_threads(threads);
   if (mesh_name && node_name) throw Error(ExitCode::usage, "", "node", "give mesh or node, not both");
   py::gil_scoped_release release;
@@ -438,7 +464,9 @@ MarkerSearch search_face(const py::object& face_arg, const py::object& maskle_ar
   const FaceScene face = load_face(input, lo);
   const Maskle maskle = load_maskle(maskle_path);
   std::vector<StageReport> stages;
-  return cli::search_markers(face.mesh, face.path, maskle, stages, no_progress);
+  MarkerSearch s = cli::search_markers(face.mesh, face.path, maskle, stages, no_progress, others);
+  if (template_path) *template_path = cli::search_template(s, maskle_path, others);
+  return s;
 }
 
 }  // namespace
@@ -566,8 +594,9 @@ for a bad file.)doc");
       "marker_search",
       [](const py::object& face, const py::object& maskle, int threads, const std::optional<std::string>& mesh,
          const std::optional<std::string>& node) {
-    const MarkerSearch s = search_face(face, maskle, threads, mesh, node);
-    return to_python(cli::marker_search_json(s, maskle_arg(maskle)));
+    std::string used;
+    const MarkerSearch s = search_face(face, maskle, threads, mesh, node, &used);
+    return to_python(cli::marker_search_json(s, used));
       },
       py::arg("face"), py::arg("maskle") = py::none(), py::arg("threads") = 0, py::kw_only(),
       py::arg("mesh") = py::none(), py::arg("node") = py::none(),

@@ -107,6 +107,26 @@ def test_markers_none_searches(neutral_rig):
     report = rig.report
     assert report["markers"] is None and report["marker_search"]["markers"].keys() == found.keys()
     assert [s["name"] for s in report["stages"]][:2] == ["load", "markers"]
+    assert search["template"].endswith("default.glb") and search["coincidence"] > 0.9
+
+
+BENTO = Path(os.environ.get("MASKLE_BENCH_DIR", SOURCE / ".." / "shared" / "bench")) / "cases" / "bento_ruth2"
+
+
+@pytest.mark.skipif(not (BENTO / "face.glb").exists(), reason="bench data not found (MASKLE_BENCH_DIR)")
+def test_markers_none_choose_the_bento_template():
+    # No maskle: the Bento head shares maskles/bento_ruth2.glb's mesh, which finds its markers; the
+    # fit keeps the default Maskle and warns (as `maskle fit` without -m).
+    search = maskle.marker_search(BENTO / "face.glb")
+    assert search["template"].endswith("bento_ruth2.glb")
+    given = json.loads((BENTO / "markers.json").read_text())["markers"]
+    assert {k: v["vertex"] for k, v in search["markers"].items()} == given
+    assert maskle.marker_search(BENTO / "face.glb", maskle=SOURCE / "maskles" / "default.glb")["template"].endswith(
+        "default.glb"
+    )
+    report = maskle.fit(BENTO / "face.glb").report
+    assert report["maskle"].endswith("default.glb")
+    assert any("bento_ruth2.glb" in w for w in report["warnings"])
 
 
 def read_glb_mesh(path):
