@@ -92,7 +92,7 @@ add_library(maskle_batch STATIC
   src/batch/summary.cpp
 )
 add_library(maskle::batch ALIAS maskle_batch)
-target_link_libraries(maskle_batch PUBLIC maskle::core PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(maskle_batch PUBLIC maskle::core PRIVATE maskle_report nlohmann_json::nlohmann_json)
 target_compile_definitions(maskle_batch PRIVATE MASKLE_VERSION="${PROJECT_VERSION}")
 
 add_library(maskle_preview STATIC

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "maskle/compare.h"
+#include "maskle/find_markers.h"
 #include "maskle/fit.h"
 
 namespace maskle {
@@ -125,6 +126,10 @@ struct BatchOptions {
   bool force = false;  // fit --force: no face-likeness check of the markers (FaceCheckOptions)
   // Maskle for entries without one; called at most once, only when some entry needs it (may throw).
   std::function<std::string()> default_maskle;
+  // Entries without markers that take default_maskle: the other templates their marker search may
+  // choose (find_markers_among; the CLI gives the bundled ones when no --maskle is given). Empty:
+  // the search uses the entry's Maskle only.
+  std::vector<MarkerTemplate> marker_templates;
   // Called after each character finishes (serialised; from a worker thread): the item, how many are
   // done (including skipped), failed, and the number of characters in this run.
   std::function<void(const BatchItem&, size_t done, size_t failed, size_t total)> on_finished;

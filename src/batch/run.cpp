@@ -22,6 +22,8 @@
 #include "maskle/gltf_io.h"
 #include "maskle/markers.h"
 
+#include "../cli/report.h"  // template_warning: the same words as fit's
+
 namespace maskle {
 
 namespace {
@@ -80,7 +82,9 @@ void score(BatchItem& item, double max_mean, double max_mm) {
   apply_gate(item, {max_mean, max_mm});
 }
 
-void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_options, double max_mean, double max_mm) {
+// templates: the other marker templates the search may choose (an entry on the default Maskle), or null.
+void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_options, double max_mean, double max_mm,
+             const std::vector<MarkerTemplate>* templates = nullptr) {
   auto t0 = std::chrono::steady_clock::now();
   const BatchEntry& e = item.entry;
   try {
@@ -99,7 +103,12 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
       } else {
         item.stages.emplace_back("load", seconds_since(t0));
         const auto ts = std::chrono::steady_clock::now();
-        markers = find_markers(face.mesh, *maskle, face.path).markers;
+        const MarkerSearch found = templates ? find_markers_among(face.mesh, *maskle, *templates, face.path)
+                                             : find_markers(face.mesh, *maskle, face.path);
+        markers = found.markers;
+        if (templates && found.template_index > 0)
+          item.warnings.push_back(cli::template_warning(
+              found, cli::search_template(found, e.maskle, *templates), e.maskle));
         item.markers_found = true;
         item.found_markers = markers;
         item.stages.emplace_back("markers", seconds_since(ts));
@@ -167,10 +176,12 @@ BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options) {
   std::map<std::string, CachedMaskle> maskles;
   std::vector<BatchItem>& items = summary.items;
   std::vector<char> settled;  // decided before running: failed (no Maskle) or skipped
+  std::vector<uint8_t> by_default;  // per item: the entry takes the default Maskle
   for (size_t k : shard_indices(manifest.entries.size(), options.shard)) {
     BatchItem item;
     item.index = k;
     item.entry = manifest.entries[k];
+    by_default.push_back(item.entry.maskle.empty() ? 1 : 0);
     if (item.entry.maskle.empty()) {
       if (!default_resolved) {
         default_resolved = true;
@@ -240,7 +251,8 @@ BatchSummary run_batch(const Manifest& manifest, const BatchOptions& options) {
       } else {
         const CachedMaskle& cached = maskles.at(item.entry.maskle);
         if (cached.maskle)
-          run_one(item, cached.maskle.get(), fit_options, options.max_mean, options.max_mm);
+          run_one(item, cached.maskle.get(), fit_options, options.max_mean, options.max_mm,
+                  by_default[i] && !options.marker_templates.empty() ? &options.marker_templates : nullptr);
         else
           fail(item, cached.code, cached.error);
       }

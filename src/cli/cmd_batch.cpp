@@ -128,6 +128,9 @@ int run_batch_command(const BatchArgs& a) {
   o.force = a.force;
   const std::string maskle = a.maskle;
   o.default_maskle = [maskle]() { return maskle.empty() ? default_maskle_path() : maskle; };
+  // No --maskle: entries without markers on the default Maskle choose their marker template among
+  // the bundled Maskles, as `fit` without -m does.
+  if (maskle.empty()) o.marker_templates = bundled_marker_templates();
   const Manifest manifest = load_manifest(a.manifest);
   if (!a.summary.empty()) {
     if (same_file(a.summary, a.manifest))

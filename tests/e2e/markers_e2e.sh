@@ -71,6 +71,20 @@ const r = JSON.parse(require("fs").readFileSync(process.argv[1]));
 if (!r.marker_search.template.endsWith("maskles/bento_ruth2.glb") || !r.maskle.endsWith("default.glb")) process.exit(1);
 if (!r.warnings.some((w) => w.includes("maskles/bento_ruth2.glb"))) process.exit(1);' "$tmp/bento_fit.json" &&
     pass "fit report: Bento template, default Maskle, the warning" || fail "Bento fit report $(head -c 600 "$tmp/bento_fit.json")"
+  # batch without --maskle: an entry without markers chooses its template as fit does
+  printf '{"characters": [{"name": "bento", "face": "%s", "output": "%s"}]}\n' "$bt/face.glb" "$tmp/b_bento.glb" \
+    >"$tmp/bento_manifest.json"
+  expect 0 "batch: the Bento head without markers" "" -- "$bin" batch "$tmp/bento_manifest.json" --summary "$tmp/bento_summary.json" -q
+  node -e '
+const fs = require("fs");
+const c = JSON.parse(fs.readFileSync(process.argv[1])).characters[0];
+if (c.status !== "ok" || !c.warnings.some((w) => w.includes("maskles/bento_ruth2.glb"))) process.exit(1);
+fs.writeFileSync(process.argv[2], JSON.stringify({markers: c.markers_found}));' "$tmp/bento_summary.json" "$tmp/b_bento.json" &&
+    node "$here/markers_check.js" "$bt/face.glb" "$bt/markers.json" "$tmp/b_bento.json" 10 >"$tmp/check" 2>&1 &&
+    pass "batch summary: the Bento template's warning, markers within 10%: $(cat "$tmp/check")" ||
+    fail "batch Bento: $(cat "$tmp/check" 2>/dev/null) $(head -c 600 "$tmp/bento_summary.json")"
+  cmp -s "$tmp/b_bento.glb" "$tmp/bento.glb" && pass "batch and fit agree on the Bento head without markers" ||
+    fail "batch Bento output differs from fit's"
 else
   echo "skip Bento template: no benchmark cases at $bench (MASKLE_BENCH_DIR)"
 fi
