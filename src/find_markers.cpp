@@ -870,8 +870,10 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
     fine.tree->nearest(xl, lip ? 24 : 8, near);
     float bestc = std::numeric_limits<float>::infinity();
     uint32_t pick = near.empty() ? 0 : near[0];
+    const glm::vec3 rigid_n = upper.rotation * mask_normals[l];
+    const glm::vec3 ln = glm::dot(xn[l], rigid_n) >= options.snap_fold_dot ? xn[l] : rigid_n;
     for (uint32_t q : near) {
-      const glm::vec3 dn = rn[q] - upper.rotation * mask_normals[l];
+      const glm::vec3 dn = rn[q] - ln;
       const glm::vec3 dp = rp[q] - xl;
       const float lat = lip ? glm::dot(rp[q] - sym_o, sym_n) / (0.05f * S) : 0.0f;
       const float c = glm::dot(dp, dp) + nw * nw * glm::dot(dn, dn) + S * S * lat * lat;
@@ -979,26 +981,39 @@ MarkerSearch find_markers_among(const TriMesh& face, const Maskle& first, const 
     refused = std::current_exception();
   }
   std::vector<std::pair<std::string, double>> tried;
+  size_t searched = 1;
+  std::vector<std::string> unusable;  // other templates that could not be searched, and why
   if (found) tried.emplace_back("coincidence_0", best.coincidence);
+  // The first template's face edge: every other template's edge ratio is taken against it.
+  const float face_edge0 = found ? best.face_edge : 0.0f;
   if (!found || best.coincidence < options.min_coincidence) {
     bool chosen = false;
     for (size_t i = 0; i < others.size(); ++i) {
-      const Maskle other = others[i].load();
-      // A face much denser or coarser than the template cannot share its mesh (a refused first
-      // search measured no edge length: every other template is tried).
-      if (found && best.face_edge > 0.0f) {
-        const float r = best.face_edge / std::max(1e-12f, template_edge_length(other));
-        tried.emplace_back("edge_ratio_" + std::to_string(i + 1), r);
-        if (!(r <= options.max_edge_ratio && r >= 1.0f / options.max_edge_ratio)) continue;
-      }
+      const std::string tag = std::to_string(i + 1);
+      // Another template is optional: whatever stops its search (a refusal, an unreadable or
+      // outdated file, an allocation) leaves the first template's result, recorded as refused_i.
       MarkerSearch s;
       try {
+        const Maskle other = others[i].load();
+        // A face much denser or coarser than the template cannot share its mesh (a refused first
+        // search measured no edge length: every other template is tried).
+        if (face_edge0 > 0.0f) {
+          const float r = face_edge0 / std::max(1e-12f, template_edge_length(other));
+          tried.emplace_back("edge_ratio_" + tag, r);
+          if (!(r <= options.max_edge_ratio && r >= 1.0f / options.max_edge_ratio)) continue;
+        }
+        ++searched;
         s = find_markers(face, other, file, options);
       } catch (const Error& e) {
-        if (e.code() != ExitCode::fit) throw;
+        tried.emplace_back("refused_" + tag, 1.0);
+        if (e.code() != ExitCode::fit) unusable.push_back(others[i].name + ": " + e.what());
+        continue;
+      } catch (const std::exception& e) {
+        tried.emplace_back("refused_" + tag, 1.0);
+        unusable.push_back(others[i].name + ": " + e.what());
         continue;
       }
-      tried.emplace_back("coincidence_" + std::to_string(i + 1), s.coincidence);
+      tried.emplace_back("coincidence_" + tag, s.coincidence);
       if (s.coincidence >= options.min_coincidence && (!chosen || s.coincidence > best.coincidence)) {
         best = std::move(s);
         best.template_index = uint32_t(i + 1);
@@ -1007,8 +1022,7 @@ MarkerSearch find_markers_among(const TriMesh& face, const Maskle& first, const 
     }
   }
   if (!found) std::rethrow_exception(refused);
-  size_t searched = 0;
-  for (const auto& t : tried) searched += t.first.rfind("coincidence_", 0) == 0;
+  for (const std::string& u : unusable) best.warnings.push_back("marker template not searched (" + u + ")");
   best.counts.emplace_back("templates_searched", double(searched));
   best.counts.insert(best.counts.end(), tried.begin(), tried.end());
   best.counts.emplace_back("template", double(best.template_index));

@@ -257,6 +257,19 @@ TEST(FindMarkers, OldFacesCornersAtTheSlitsEnds) {
   expect_found(f.mesh, truth, 0.05f, "mh_asian_male_old");
 }
 
+// Pursed lips (examples/mh_pursed_lips): the lower lip is pushed forward and curls. Compared
+// with the rigidly posed template's normal the snap took the lip's front for lower_lip_bottom
+// (5.1% of the eye distance off); with the registered normal, used unless the registration folded
+// the mask there (MarkerSearchOptions::snap_fold_dot), the lip's lower edge (2.7%).
+TEST(FindMarkers, PursedLipsLowerEdgeWithTheRegisteredNormal) {
+  const std::string dir = root + "/examples/mh_pursed_lips";
+  const FaceScene f = load_face(dir + "/face.glb");
+  const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
+  MarkerPoints truth;
+  for (int k = 0; k < marker_count; ++k) truth[k] = f.mesh.positions[mk[k]];
+  expect_found(f.mesh, truth, 0.05f, "mh_pursed_lips");
+}
+
 // The Bento head of the bench data (skipped without it), searched with the default (MakeHuman)
 // template: accepted, every lip marker on its midline and within 5% of the eye distance, the median
 // marker error under 5%. The mouth corners, 15% off, are the known miss (docs/algorithms/find-markers.md).
@@ -396,10 +409,35 @@ TEST(FindMarkers, AmongTemplatesTheFirstStandsUnlessAnotherCoincides) {
   const MarkerSearch t = find_markers_among(dense, default_maskle(), {bundled_template("paper.glb", &loads)}, "dense");
   EXPECT_EQ(t.template_index, 0u);
   EXPECT_EQ(t.markers, find_markers(dense, default_maskle(), "dense").markers);
-  double searched = 0.0;
-  for (const auto& [name, value] : t.counts)
+  double searched = 0.0, ratio = 0.0;
+  bool searched_other = false;
+  for (const auto& [name, value] : t.counts) {
     if (name == "templates_searched") searched = value;
-  EXPECT_EQ(searched, 1.0) << "the paper Maskle's edges are far longer than the face's: not searched";
+    if (name == "edge_ratio_1") ratio = value;
+    if (name == "coincidence_1" || name == "refused_1") searched_other = true;
+  }
+  EXPECT_EQ(loads, 1) << "loaded for its edge length";
+  EXPECT_GT(1.0 / ratio, double(MarkerSearchOptions{}.max_edge_ratio)) << "the edge ratio decides";
+  EXPECT_FALSE(searched_other) << "the paper Maskle's edges are far longer than the face's: not searched";
+  EXPECT_EQ(searched, 1.0);
+}
+
+// Another template never makes the search fail: one that cannot be loaded (a broken file) leaves the
+// first template's markers, recorded as refused_1 and named in a warning.
+TEST(FindMarkers, AmongTemplatesABrokenOtherLeavesTheFirstsResult) {
+  const FaceScene f = load_face(root + "/examples/mh_asian_male_old/face.glb");
+  const MarkerSearch alone = find_markers(f.mesh, default_maskle(), "old");
+  ASSERT_LT(alone.coincidence, MarkerSearchOptions{}.min_coincidence) << "the case needs the other template tried";
+  const MarkerTemplate broken{"broken.glb",
+                              []() -> Maskle { throw Error(ExitCode::input, "broken.glb", "skins", "no skin"); }};
+  const MarkerSearch s = find_markers_among(f.mesh, default_maskle(), {broken}, "old");
+  EXPECT_EQ(s.markers, alone.markers);
+  EXPECT_EQ(s.template_index, 0u);
+  bool refused = false;
+  for (const auto& [name, value] : s.counts) refused = refused || name == "refused_1";
+  EXPECT_TRUE(refused);
+  ASSERT_FALSE(s.warnings.empty());
+  EXPECT_NE(s.warnings.back().find("broken.glb"), std::string::npos) << s.warnings.back();
 }
 
 // The Bento head of the bench data (skipped without it) and the template chosen among the bundled

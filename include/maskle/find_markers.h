@@ -27,6 +27,10 @@ struct MarkerSearchOptions {
   float max_unmatched = 0.25f;   // fraction of mask samples without a compatible face point
   float min_confidence = 0.35f;  // any marker below: refused
   bool refine = true;            // non-rigid registration after the rigid fit (off: rigid only)
+  // The snap compares face normals with the registered landmark's normal, unless that normal has
+  // turned from the rigidly posed template's by more than acos(this) (the registration folded the
+  // mask there): then with the rigid one.
+  float snap_fold_dot = 0.5f;
   // find_markers_among: the face shares a template's mesh when at least this fraction of the
   // registered mask's edges lie on face edges (MarkerSearch::coincidence; measured: 0.946-0.975 for
   // the Bento Maskle on the Ruth2 head and its warps, at most 0.39 for it on MakeHuman faces).
@@ -83,7 +87,9 @@ struct MarkerTemplate {
 // (highest coincidence, at least min_coincidence) wins. Otherwise the first template's result
 // stands (or its refusal is thrown). MarkerSearch::template_index names the template used; the
 // search's counts say how many were searched ("templates_searched"), each one's coincidence
-// ("coincidence_i") and edge ratio ("edge_ratio_i").
+// ("coincidence_i"), edge ratio ("edge_ratio_i") and refusal ("refused_i": the template refused
+// the face, or could not be loaded or searched; the latter also adds a warning). Another template
+// never makes the search fail: only the first template's refusal or error is thrown.
 MarkerSearch find_markers_among(const TriMesh& face, const Maskle& first, const std::vector<MarkerTemplate>& others,
                                 const std::string& file, const MarkerSearchOptions& options = {});
 

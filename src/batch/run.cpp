@@ -106,6 +106,7 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
         const MarkerSearch found = templates ? find_markers_among(face.mesh, *maskle, *templates, face.path)
                                              : find_markers(face.mesh, *maskle, face.path);
         markers = found.markers;
+        item.warnings.insert(item.warnings.end(), found.warnings.begin(), found.warnings.end());
         if (templates && found.template_index > 0)
           item.warnings.push_back(cli::template_warning(
               found, cli::search_template(found, e.maskle, *templates), e.maskle));
