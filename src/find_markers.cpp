@@ -820,8 +820,9 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   const std::vector<glm::vec3> xn = vertex_normals(x, maskle.triangles);
   std::vector<uint32_t> near;
   const float nw = 0.3f * S;
-  // The normal compared is the rigidly posed template's (the registration may fold the mask near a
-  // landmark it pulls far). The eyes first: they start the face's symmetry plane (through the outer
+  // The normal compared is the registered landmark's, unless the registration folded the mask there
+  // (turned it more than acos(snap_fold_dot) from the rigidly posed template's: it may fold near a
+  // landmark it pulls far) or the landmark is at the slit: then the rigid one. The eyes first: they start the face's symmetry plane (through the outer
   // eyes' midpoint, normal to the line between them), which mirror ICP then fits to the face, and on
   // which the four lip markers lie: those are snapped near the landmark projected onto the plane, a
   // vertex off the plane costing (its distance / 0.05 S)^2 S^2.
@@ -871,7 +872,10 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
     float bestc = std::numeric_limits<float>::infinity();
     uint32_t pick = near.empty() ? 0 : near[0];
     const glm::vec3 rigid_n = upper.rotation * mask_normals[l];
-    const glm::vec3 ln = glm::dot(xn[l], rigid_n) >= options.snap_fold_dot ? xn[l] : rigid_n;
+    // The slit's two markers keep the rigid normal: the face's normals flip there between the lip's
+    // front and its lining, and the registered one took the lining on mh_remeshed_dense.
+    const bool slit = k == upper_lip_bottom || k == lower_lip_top;
+    const glm::vec3 ln = !slit && glm::dot(xn[l], rigid_n) >= options.snap_fold_dot ? xn[l] : rigid_n;
     for (uint32_t q : near) {
       const glm::vec3 dn = rn[q] - ln;
       const glm::vec3 dp = rp[q] - xl;

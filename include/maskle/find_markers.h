@@ -29,7 +29,8 @@ struct MarkerSearchOptions {
   bool refine = true;            // non-rigid registration after the rigid fit (off: rigid only)
   // The snap compares face normals with the registered landmark's normal, unless that normal has
   // turned from the rigidly posed template's by more than acos(this) (the registration folded the
-  // mask there): then with the rigid one.
+  // mask there): then with the rigid one. The slit's markers (upper_lip_bottom, lower_lip_top)
+  // always use the rigid one.
   float snap_fold_dot = 0.5f;
   // find_markers_among: the face shares a template's mesh when at least this fraction of the
   // registered mask's edges lie on face edges (MarkerSearch::coincidence; measured: 0.946-0.975 for
