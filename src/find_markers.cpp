@@ -822,10 +822,11 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
   const float nw = 0.3f * S;
   // The normal compared is the registered landmark's, unless the registration folded the mask there
   // (turned it more than acos(snap_fold_dot) from the rigidly posed template's: it may fold near a
-  // landmark it pulls far) or the landmark is at the slit: then the rigid one. The eyes first: they start the face's symmetry plane (through the outer
-  // eyes' midpoint, normal to the line between them), which mirror ICP then fits to the face, and on
-  // which the four lip markers lie: those are snapped near the landmark projected onto the plane, a
-  // vertex off the plane costing (its distance / 0.05 S)^2 S^2.
+  // landmark it pulls far) or the landmark is at the slit: then the rigid one. The eyes first: they
+  // start the face's symmetry plane (through the outer eyes' midpoint, normal to the line between
+  // them), which mirror ICP then fits to the face, and on which the four lip markers lie: those are
+  // snapped near the landmark projected onto the plane, a vertex off the plane costing (its
+  // distance / 0.05 S)^2 S^2.
   static constexpr int order[marker_count] = {eye_left_inner,    eye_left_outer,     eye_right_inner, eye_right_outer,
                                               mouth_corner_left, mouth_corner_right, upper_lip_top,   upper_lip_bottom,
                                               lower_lip_top,     lower_lip_bottom};
