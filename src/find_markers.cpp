@@ -22,7 +22,9 @@
 //     landmark is snapped to the face vertex that best matches its position and normal.
 //  5. Mesh coincidence: the fraction of the registered mask's edges that lie on face edges (their
 //     ends mutual nearest neighbours). find_markers_among chooses the template by it: a face
-//     that shares a template's mesh (a Bento head and the Bento Maskle) scores near 1.
+//     that shares a template's mesh (a Bento head and the Bento Maskle) scores near 1; or, for a
+//     face of another mesh, by the rigid fit's residual: a face with the template's surface
+//     (subdivided, smoothed) is fitted with almost none.
 #include "maskle/find_markers.h"
 
 #include <algorithm>
@@ -985,13 +987,21 @@ MarkerSearch find_markers_among(const TriMesh& face, const Maskle& first, const 
     if (e.code() != ExitCode::fit || others.empty()) throw;
     refused = std::current_exception();
   }
+  // Does the face share the template's mesh (2), only its surface (1), or neither (0)?
+  auto shares = [&](const MarkerSearch& s) {
+    if (s.coincidence >= options.min_coincidence) return 2;
+    return s.residual <= options.max_shape_residual && s.unmatched <= options.max_shape_unmatched ? 1 : 0;
+  };
   std::vector<std::pair<std::string, double>> tried;
   size_t searched = 1;
   std::vector<std::string> unusable;  // other templates that could not be searched, and why
-  if (found) tried.emplace_back("coincidence_0", best.coincidence);
+  if (found) {
+    tried.emplace_back("coincidence_0", best.coincidence);
+    tried.emplace_back("residual_0", best.residual);
+  }
   // The first template's face edge: every other template's edge ratio is taken against it.
   const float face_edge0 = found ? best.face_edge : 0.0f;
-  if (!found || best.coincidence < options.min_coincidence) {
+  if (!found || shares(best) == 0) {
     bool chosen = false;
     for (size_t i = 0; i < others.size(); ++i) {
       const std::string tag = std::to_string(i + 1);
@@ -1019,7 +1029,12 @@ MarkerSearch find_markers_among(const TriMesh& face, const Maskle& first, const 
         continue;
       }
       tried.emplace_back("coincidence_" + tag, s.coincidence);
-      if (s.coincidence >= options.min_coincidence && (!chosen || s.coincidence > best.coincidence)) {
+      tried.emplace_back("residual_" + tag, s.residual);
+      const int share = shares(s);
+      const int best_share = chosen ? shares(best) : 0;
+      const bool better = share > best_share || (share == 2 && best_share == 2 && s.coincidence > best.coincidence) ||
+                          (share == 1 && best_share == 1 && s.residual < best.residual);
+      if (share > 0 && better) {
         best = std::move(s);
         best.template_index = uint32_t(i + 1);
         chosen = found = true;
@@ -1027,6 +1042,7 @@ MarkerSearch find_markers_among(const TriMesh& face, const Maskle& first, const 
     }
   }
   if (!found) std::rethrow_exception(refused);
+  best.shares = uint32_t(shares(best));
   for (const std::string& u : unusable) best.warnings.push_back("marker template not searched (" + u + ")");
   best.counts.emplace_back("templates_searched", double(searched));
   best.counts.insert(best.counts.end(), tried.begin(), tried.end());

@@ -394,9 +394,10 @@ TEST(FindMarkers, AmongTemplatesTheOneWhoseMeshTheFaceShares) {
   }
 }
 
-// A face that shares the first template's mesh: the others are not even loaded, and the markers are
-// the first template's. A face of another mesh far denser than the other template (the example
-// subdivided against the paper Maskle) skips it by the edge ratio: the first template's markers.
+// A face that shares the first template's mesh or surface: the others are not even loaded, and the
+// markers are the first template's. A face of another mesh and surface far denser than the other
+// template (the old face subdivided against the paper Maskle) skips it by the edge ratio: the first
+// template's markers.
 TEST(FindMarkers, AmongTemplatesTheFirstStandsUnlessAnotherCoincides) {
   const FaceScene f = load_face(root + "/examples/mh_caricature/face.glb");
   int loads = 0;
@@ -405,7 +406,16 @@ TEST(FindMarkers, AmongTemplatesTheFirstStandsUnlessAnotherCoincides) {
   EXPECT_EQ(s.template_index, 0u);
   EXPECT_EQ(s.markers, find_markers(f.mesh, default_maskle(), "car").markers);
 
-  const TriMesh dense = subdivided(load_face(root + "/examples/mh_neutral/face.glb").mesh);
+  // The neutral face subdivided: another mesh, the first template's own surface (no residual).
+  const TriMesh same = subdivided(load_face(root + "/examples/mh_neutral/face.glb").mesh);
+  const MarkerSearch u = find_markers_among(same, default_maskle(), {bundled_template("paper.glb", &loads)}, "same");
+  EXPECT_EQ(loads, 0) << "the face shares the first template's surface: no other is tried";
+  EXPECT_LT(u.coincidence, MarkerSearchOptions{}.min_coincidence);
+  EXPECT_EQ(u.template_index, 0u);
+
+  // The old face subdivided: neither the first template's mesh nor its surface, and far denser
+  // than the paper Maskle.
+  const TriMesh dense = subdivided(load_face(root + "/examples/mh_asian_male_old/face.glb").mesh);
   const MarkerSearch t = find_markers_among(dense, default_maskle(), {bundled_template("paper.glb", &loads)}, "dense");
   EXPECT_EQ(t.template_index, 0u);
   EXPECT_EQ(t.markers, find_markers(dense, default_maskle(), "dense").markers);
@@ -465,6 +475,31 @@ TEST(FindMarkers, BentoHeadChoosesTheBentoTemplate) {
       EXPECT_LE(glm::length(face.positions[s.markers[k]] - face.positions[mk[k]]), 0.10f * eye)
           << (move ? "moved: " : "") << marker_names()[k];
   }
+}
+
+// The Bento head subdivided once (bench data; skipped without it): another mesh, so no mesh
+// coincidence, but the Ruth2 surface, so the Bento Maskle's rigid fit has no residual and it is
+// chosen by the surface (the default template puts the corners 14 % off). The subdivision keeps the
+// original vertices first: the given markers' indices still hold.
+TEST(FindMarkers, SubdividedBentoHeadChoosesTheBentoTemplateByItsSurface) {
+  const std::string dir = test::bench_dir() + "/cases/bento_ruth2";
+  if (test::bench_dir().empty() || !std::filesystem::exists(dir))
+    GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
+  const FaceScene f = load_face(dir + "/face.glb");
+  const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
+  const TriMesh face = subdivided(f.mesh);
+  MarkerSearch s;
+  try {
+    s = find_markers_among(face, default_maskle(), {bundled_template("bento_ruth2.glb")}, dir);
+  } catch (const Error& e) {
+    FAIL() << e.what();
+  }
+  EXPECT_EQ(s.template_index, 1u) << "the Bento Maskle";
+  EXPECT_LT(s.coincidence, MarkerSearchOptions().min_coincidence) << "another mesh";
+  EXPECT_LE(s.residual, MarkerSearchOptions().max_shape_residual);
+  const float eye = glm::length(face.positions[mk[eye_left_outer]] - face.positions[mk[eye_right_outer]]);
+  for (int k = 0; k < marker_count; ++k)
+    EXPECT_LE(glm::length(face.positions[s.markers[k]] - face.positions[mk[k]]), 0.10f * eye) << marker_names()[k];
 }
 
 // The MakeHuman faces of the bench data (skipped without it) with the Bento Maskle as the other

@@ -36,10 +36,17 @@ struct MarkerSearchOptions {
   // registered mask's edges lie on face edges (MarkerSearch::coincidence; measured: 0.946-0.975 for
   // the Bento Maskle on the Ruth2 head and its warps, at most 0.39 for it on MakeHuman faces).
   float min_coincidence = 0.65f;
+  // ... or shares its surface, whatever its mesh (subdivided, smoothed): the rigid fit's residual
+  // and unmatched fraction at most these (measured for the Bento Maskle: 0.000 / 0.000 on the
+  // Ruth2 head subdivided, 0.006 / 0.000 smoothed once; 0.014 / 0.023 decimated to 500 vertices,
+  // its lips gone, left out; at least 0.039 residual on the MakeHuman faces).
+  float max_shape_residual = 0.01f;
+  float max_shape_unmatched = 0.03f;
   // find_markers_among tries another template only when the face's edges under the first mask are
-  // within this factor of the other template's (relative to each one's face size): a face much
-  // denser or coarser than a template cannot share its mesh.
-  float max_edge_ratio = 3.0f;
+  // within this factor of the other template's (relative to each one's face size): it bounds the
+  // time a dense face spends on a coarse template (the Ruth2 head smoothed once, 6x its vertices,
+  // measures 0.33 against the Bento Maskle).
+  float max_edge_ratio = 4.0f;
 };
 
 struct MarkerSearch {
@@ -58,6 +65,9 @@ struct MarkerSearch {
   float coincidence = 0.0f;
   float face_edge = 0.0f;       // median edge length of the face under the mask / S
   uint32_t template_index = 0;  // find_markers_among: 0 the first template, i the (i-1)-th other
+  // find_markers_among: the face shares the chosen template's mesh (2), only its surface (1), or
+  // neither (0: the first template's result stands).
+  uint32_t shares = 0;
   double seconds = 0.0;
   std::vector<std::pair<std::string, double>> counts;  // stage statistics, in order (for -v / --report)
   std::vector<std::string> warnings;
@@ -82,13 +92,15 @@ struct MarkerTemplate {
 };
 
 // The automatic choice of the template (docs/algorithms/find-markers.md, "Which template"):
-// find_markers with `first`; when the face does not share its mesh (coincidence below
-// options.min_coincidence) or is refused, each of `others` whose edge length is within
-// options.max_edge_ratio of the face's is searched too, and the one whose mesh the face shares
-// (highest coincidence, at least min_coincidence) wins. Otherwise the first template's result
-// stands (or its refusal is thrown). MarkerSearch::template_index names the template used; the
-// search's counts say how many were searched ("templates_searched"), each one's coincidence
-// ("coincidence_i"), edge ratio ("edge_ratio_i") and refusal ("refused_i": the template refused
+// find_markers with `first`; when the face shares neither its mesh (coincidence below
+// options.min_coincidence) nor its surface (rigid residual above max_shape_residual or unmatched
+// above max_shape_unmatched), or is refused, each of `others` whose edge length is within
+// options.max_edge_ratio of the face's is searched too, and one whose mesh the face shares wins
+// (the highest coincidence), else one whose surface it shares (the lowest residual). Otherwise the
+// first template's result stands (or its refusal is thrown). MarkerSearch::template_index names the
+// template used and MarkerSearch::shares how; the search's counts say how many were searched
+// ("templates_searched"), each one's coincidence ("coincidence_i"), rigid residual ("residual_i"),
+// edge ratio ("edge_ratio_i") and refusal ("refused_i": the template refused
 // the face, or could not be loaded or searched; the latter also adds a warning). Another template
 // never makes the search fail: only the first template's refusal or error is thrown.
 MarkerSearch find_markers_among(const TriMesh& face, const Maskle& first, const std::vector<MarkerTemplate>& others,

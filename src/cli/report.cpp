@@ -28,9 +28,12 @@ std::string search_template(const MarkerSearch& s, const std::string& first,
 std::string template_warning(const MarkerSearch& s, const std::string& template_path, const std::string& maskle_path) {
   if (s.template_index == 0) return "";
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.2f", double(s.coincidence));
-  return "the face shares the mesh of " + template_path + " (mesh coincidence " + buf +
-         "): the markers were found with it as template, and it is the Maskle for this head (--maskle " +
+  if (s.shares == 2)
+    std::snprintf(buf, sizeof buf, "mesh coincidence %.2f", double(s.coincidence));
+  else
+    std::snprintf(buf, sizeof buf, "rigid fit residual %.3f", double(s.residual));
+  return std::string("the face shares the ") + (s.shares == 2 ? "mesh" : "surface") + " of " + template_path + " (" +
+         buf + "): the markers were found with it as template, and it is the Maskle for this head (--maskle " +
          template_path + "); the fit uses " + maskle_path;
 }
 
@@ -53,6 +56,7 @@ nlohmann::ordered_json marker_search_json(const MarkerSearch& s, const std::stri
   j["hypotheses"] = s.hypotheses;
   j["template"] = template_path;
   j["coincidence"] = s.coincidence;
+  j["shares"] = s.shares == 2 ? "mesh" : s.shares == 1 ? "surface" : "none";
   j["warnings"] = s.warnings;
   return j;
 }
