@@ -26,7 +26,14 @@ std::string read_file(const std::string& path) {
   std::string data(S_ISREG(st.st_mode) ? size_t(st.st_size) : size_t(0), '\0');
   size_t have = 0;
   for (;;) {
-    if (have == data.size()) data.resize(std::max<size_t>(data.size() * 2, 1 << 16));
+    if (have == data.size()) {
+      // Full: one byte more tells the end of the file from a file longer than stat said, without
+      // growing (and zero-filling) the buffer to twice the file for nothing.
+      char probe;
+      if (std::fread(&probe, 1, 1, f) != 1) break;
+      data.resize(std::max<size_t>(data.size() * 2, 1 << 16));
+      data[have++] = probe;
+    }
     const size_t n = std::fread(&data[have], 1, data.size() - have, f);
     have += n;
     if (n == 0) break;

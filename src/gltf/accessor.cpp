@@ -98,7 +98,11 @@ AccessorValues read_accessor(const Model& m, int index, std::initializer_list<in
                       "count " + std::to_string(out.count) + " is too large for an accessor without a bufferView");
   if (a.sparse.isSparse && size_t(std::max(a.sparse.count, 0)) > out.count)
     throw input_error(file, field + ".sparse.count", "is larger than the accessor's count");
-  out.values.assign(out.count * size_t(out.components), 0.0);
+  // Every value is decoded from the bufferView below; without one the accessor is zeros (3.6.2.3).
+  if (a.bufferView >= 0)
+    out.values.resize(out.count * size_t(out.components));
+  else
+    out.values.assign(out.count * size_t(out.components), 0.0);
   auto decode_element = [&](const unsigned char* p, size_t i) {
     for (int c = 0; c < out.components; ++c)
       out.values[i * size_t(out.components) + size_t(c)] =

@@ -24,6 +24,7 @@ std::vector<glm::uvec3> assemble_triangles(const std::vector<uint32_t>& idx, int
   if (mode == TINYGLTF_MODE_TRIANGLES) {
     if (idx.size() % 3 != 0)
       throw input_error(file, field, "TRIANGLES with an index count that is not a multiple of 3");
+    tris.reserve(idx.size() / 3);
     for (size_t i = 0; i + 2 < idx.size(); i += 3) tris.push_back({idx[i], idx[i + 1], idx[i + 2]});
     return tris;
   }
@@ -172,6 +173,7 @@ Geometry read_geometry(const Model& m, int mesh_index, const glm::dmat4& world, 
     const int pos_index = position_accessor(prim);
     const AccessorValues pos = read_accessor(m, pos_index, {TINYGLTF_TYPE_VEC3}, file);
     const uint32_t base = uint32_t(g.mesh.positions.size());
+    g.mesh.positions.reserve(g.mesh.positions.size() + pos.count);
     for (size_t v = 0; v < pos.count; ++v) {
       glm::dvec3 p(pos.at(v, 0), pos.at(v, 1), pos.at(v, 2));
       if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
@@ -185,6 +187,7 @@ Geometry read_geometry(const Model& m, int mesh_index, const glm::dmat4& world, 
       const AccessorValues nor = read_accessor(m, nit->second, {TINYGLTF_TYPE_VEC3}, file);
       if (nor.count != pos.count)
         throw input_error(file, indexed("accessors", size_t(nit->second)), "NORMAL count differs from POSITION count");
+      g.mesh.normals.reserve(g.mesh.normals.size() + nor.count);
       for (size_t v = 0; v < nor.count && all_normals; ++v) {
         glm::dvec3 n = normal_matrix * glm::dvec3(nor.at(v, 0), nor.at(v, 1), nor.at(v, 2));
         double len = glm::length(n);
@@ -194,8 +197,9 @@ Geometry read_geometry(const Model& m, int mesh_index, const glm::dmat4& world, 
     } else {
       all_normals = false;
     }
-    for (const glm::uvec3& t : primitive_triangles(m, prim, pos.count, file, pfield))
-      g.mesh.triangles.push_back(t + glm::uvec3(base));
+    const std::vector<glm::uvec3> tris = primitive_triangles(m, prim, pos.count, file, pfield);
+    g.mesh.triangles.reserve(g.mesh.triangles.size() + tris.size());
+    for (const glm::uvec3& t : tris) g.mesh.triangles.push_back(t + glm::uvec3(base));
     g.offsets.push_back(uint32_t(g.mesh.positions.size()));
   }
   g.normals_from_file = all_normals && !g.mesh.positions.empty();

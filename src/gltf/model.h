@@ -19,6 +19,8 @@
 
 #include <tiny_gltf.h>
 
+#include "maskle/uninitialised.h"
+
 #include <glm/common.hpp>
 #include <glm/gtc/type_precision.hpp>
 #include <glm/mat4x4.hpp>
@@ -158,7 +160,8 @@ std::vector<int> scene_order(const Model& m);
 struct AccessorValues {
   size_t count = 0;
   int components = 0;
-  std::vector<double> values;  // count * components
+  // count * components; not zero-filled where a bufferView writes every value
+  std::vector<double, UninitialisedAllocator<double>> values;
   double at(size_t i, int c) const { return values[i * size_t(components) + size_t(c)]; }
 };
 
