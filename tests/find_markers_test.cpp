@@ -268,6 +268,9 @@ TEST(FindMarkers, PursedLipsLowerEdgeWithTheRegisteredNormal) {
   MarkerPoints truth;
   for (int k = 0; k < marker_count; ++k) truth[k] = f.mesh.positions[mk[k]];
   expect_found(f.mesh, truth, 0.05f, "mh_pursed_lips");
+  const MarkerSearch s = find_markers(f.mesh, default_maskle(), "pursed");
+  EXPECT_LE(glm::length(s.points[lower_lip_bottom] - truth[lower_lip_bottom]), 0.02f * outer_eye_distance(truth))
+      << "the lip's lower edge, not its front";
 }
 
 // The Bento head of the bench data (skipped without it), searched with the default (MakeHuman)
@@ -412,6 +415,7 @@ TEST(FindMarkers, AmongTemplatesTheFirstStandsUnlessAnotherCoincides) {
   EXPECT_EQ(loads, 0) << "the face shares the first template's surface: no other is tried";
   EXPECT_LT(u.coincidence, MarkerSearchOptions{}.min_coincidence);
   EXPECT_EQ(u.template_index, 0u);
+  EXPECT_EQ(u.shares, 1u) << "the surface";
 
   // The old face subdivided: neither the first template's mesh nor its surface, and far denser
   // than the paper Maskle.
@@ -427,6 +431,8 @@ TEST(FindMarkers, AmongTemplatesTheFirstStandsUnlessAnotherCoincides) {
     if (name == "coincidence_1" || name == "refused_1") searched_other = true;
   }
   EXPECT_EQ(loads, 1) << "loaded for its edge length";
+  ASSERT_GT(ratio, 0.0) << "edge_ratio_1 recorded";
+  EXPECT_EQ(t.shares, 0u);
   EXPECT_GT(1.0 / ratio, double(MarkerSearchOptions{}.max_edge_ratio)) << "the edge ratio decides";
   EXPECT_FALSE(searched_other) << "the paper Maskle's edges are far longer than the face's: not searched";
   EXPECT_EQ(searched, 1.0);
@@ -469,6 +475,7 @@ TEST(FindMarkers, BentoHeadChoosesTheBentoTemplate) {
       FAIL() << e.what();
     }
     EXPECT_EQ(s.template_index, 1u) << "the Bento Maskle";
+    EXPECT_EQ(s.shares, 2u) << "its mesh";
     EXPECT_GE(s.coincidence, MarkerSearchOptions().min_coincidence);
     const float eye = glm::length(face.positions[mk[eye_left_outer]] - face.positions[mk[eye_right_outer]]);
     for (int k = 0; k < marker_count; ++k)
@@ -495,6 +502,7 @@ TEST(FindMarkers, SubdividedBentoHeadChoosesTheBentoTemplateByItsSurface) {
     FAIL() << e.what();
   }
   EXPECT_EQ(s.template_index, 1u) << "the Bento Maskle";
+  EXPECT_EQ(s.shares, 1u) << "its surface";
   EXPECT_LT(s.coincidence, MarkerSearchOptions().min_coincidence) << "another mesh";
   EXPECT_LE(s.residual, MarkerSearchOptions().max_shape_residual);
   const float eye = glm::length(face.positions[mk[eye_left_outer]] - face.positions[mk[eye_right_outer]]);

@@ -88,8 +88,9 @@ AccessorValues read_accessor(const Model& m, int index, std::initializer_list<in
   // Bound the count before allocating: a bufferView cannot hold more elements than bytes (the
   // exact extent is checked below); an accessor without one (zeros, 3.6.2.3) is capped at 2^25
   // values, far above any face.
-  if (a.bufferView >= 0 && size_t(a.bufferView) < m.bufferViews.size() &&
-      out.count > m.bufferViews[size_t(a.bufferView)].byteLength)
+  if (a.bufferView >= 0 && size_t(a.bufferView) >= m.bufferViews.size())
+    throw input_error(file, field, "bufferView " + std::to_string(a.bufferView) + " does not exist");
+  if (a.bufferView >= 0 && out.count > m.bufferViews[size_t(a.bufferView)].byteLength)
     throw input_error(
         file, field,
         "count " + std::to_string(out.count) + " does not fit in bufferView " + std::to_string(a.bufferView));
@@ -109,8 +110,6 @@ AccessorValues read_accessor(const Model& m, int index, std::initializer_list<in
           decode_component(p + size_t(c) * csize, a.componentType, a.normalized);
   };
   if (a.bufferView >= 0 && out.count > 0) {
-    if (size_t(a.bufferView) >= m.bufferViews.size())
-      throw input_error(file, field, "bufferView " + std::to_string(a.bufferView) + " does not exist");
     const size_t stride_field = m.bufferViews[size_t(a.bufferView)].byteStride;
     if (stride_field != 0 && stride_field < esize)
       throw input_error(file, field,

@@ -157,6 +157,15 @@ size_t mesh_vertex_count(const Model& m, int mesh) {
   return n;
 }
 
+namespace {
+// Room for `more` elements, growing geometrically: a mesh of many primitives stays linear.
+template <class V>
+void grow(V& v, size_t more) {
+  const size_t need = v.size() + more;
+  if (need > v.capacity()) v.reserve(std::max(need, 2 * v.capacity()));
+}
+}  // namespace
+
 Geometry read_geometry(const Model& m, int mesh_index, const glm::dmat4& world, const std::string& file) {
   const tinygltf::Mesh& mesh = m.meshes[size_t(mesh_index)];
   const glm::dmat3 normal_matrix = glm::inverseTranspose(glm::dmat3(world));
@@ -173,7 +182,7 @@ Geometry read_geometry(const Model& m, int mesh_index, const glm::dmat4& world, 
     const int pos_index = position_accessor(prim);
     const AccessorValues pos = read_accessor(m, pos_index, {TINYGLTF_TYPE_VEC3}, file);
     const uint32_t base = uint32_t(g.mesh.positions.size());
-    g.mesh.positions.reserve(g.mesh.positions.size() + pos.count);
+    grow(g.mesh.positions, pos.count);
     for (size_t v = 0; v < pos.count; ++v) {
       glm::dvec3 p(pos.at(v, 0), pos.at(v, 1), pos.at(v, 2));
       if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
@@ -187,7 +196,7 @@ Geometry read_geometry(const Model& m, int mesh_index, const glm::dmat4& world, 
       const AccessorValues nor = read_accessor(m, nit->second, {TINYGLTF_TYPE_VEC3}, file);
       if (nor.count != pos.count)
         throw input_error(file, indexed("accessors", size_t(nit->second)), "NORMAL count differs from POSITION count");
-      g.mesh.normals.reserve(g.mesh.normals.size() + nor.count);
+      grow(g.mesh.normals, nor.count);
       for (size_t v = 0; v < nor.count && all_normals; ++v) {
         glm::dvec3 n = normal_matrix * glm::dvec3(nor.at(v, 0), nor.at(v, 1), nor.at(v, 2));
         double len = glm::length(n);
@@ -198,7 +207,7 @@ Geometry read_geometry(const Model& m, int mesh_index, const glm::dmat4& world, 
       all_normals = false;
     }
     const std::vector<glm::uvec3> tris = primitive_triangles(m, prim, pos.count, file, pfield);
-    g.mesh.triangles.reserve(g.mesh.triangles.size() + tris.size());
+    grow(g.mesh.triangles, tris.size());
     for (const glm::uvec3& t : tris) g.mesh.triangles.push_back(t + glm::uvec3(base));
     g.offsets.push_back(uint32_t(g.mesh.positions.size()));
   }
