@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <map>
 #include <string>
+#include <vector>
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
@@ -64,6 +65,25 @@ TriMesh mask_head(const Maskle& m) {
 }
 
 float outer_eye_distance(const MarkerPoints& p) { return glm::length(p[eye_left_outer] - p[eye_right_outer]); }
+
+// The positions of a case folder's markers.json on its face.
+MarkerPoints given_points(const FaceScene& f, const std::string& dir) {
+  const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
+  MarkerPoints p;
+  for (int k = 0; k < marker_count; ++k) p[k] = f.mesh.positions[mk[k]];
+  return p;
+}
+
+// The bench data's MakeHuman case folders (mh_*), sorted; empty without the bench data.
+std::vector<std::string> makehuman_bench_cases() {
+  std::vector<std::string> out;
+  const std::string dir = test::bench_dir();
+  if (dir.empty() || !std::filesystem::exists(dir + "/cases/mh_asian_male_old")) return out;
+  for (const auto& entry : std::filesystem::directory_iterator(dir + "/cases"))
+    if (entry.path().filename().string().rfind("mh_", 0) == 0) out.push_back(entry.path().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
 
 void expect_found(const TriMesh& face, const MarkerPoints& truth, float tolerance, const std::string& what) {
   MarkerSearch s;
@@ -251,22 +271,18 @@ TEST(FindMarkers, LiftedEyeDoesNotTiltTheMidline) {
 TEST(FindMarkers, OldFacesCornersAtTheSlitsEnds) {
   const std::string dir = root + "/examples/mh_asian_male_old";
   const FaceScene f = load_face(dir + "/face.glb");
-  const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
-  MarkerPoints truth;
-  for (int k = 0; k < marker_count; ++k) truth[k] = f.mesh.positions[mk[k]];
+  const MarkerPoints truth = given_points(f, dir);
   expect_found(f.mesh, truth, 0.05f, "mh_asian_male_old");
 }
 
 // Pursed lips (examples/mh_pursed_lips): the lower lip is pushed forward and curls. Compared
 // with the rigidly posed template's normal the snap took the lip's front for lower_lip_bottom
 // (5.1% of the eye distance off); with the registered normal, used unless the registration folded
-// the mask there (MarkerSearchOptions::snap_fold_dot), the lip's lower edge (2.7%).
+// the mask there (MarkerSearchOptions::snap_fold_dot), the lip's lower edge (the given vertex).
 TEST(FindMarkers, PursedLipsLowerEdgeWithTheRegisteredNormal) {
   const std::string dir = root + "/examples/mh_pursed_lips";
   const FaceScene f = load_face(dir + "/face.glb");
-  const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
-  MarkerPoints truth;
-  for (int k = 0; k < marker_count; ++k) truth[k] = f.mesh.positions[mk[k]];
+  const MarkerPoints truth = given_points(f, dir);
   expect_found(f.mesh, truth, 0.05f, "mh_pursed_lips");
   const MarkerSearch s = find_markers(f.mesh, default_maskle(), "pursed");
   EXPECT_LE(glm::length(s.points[lower_lip_bottom] - truth[lower_lip_bottom]), 0.02f * outer_eye_distance(truth))
@@ -303,21 +319,17 @@ TEST(FindMarkers, BentoHeadWithTheDefaultTemplate) {
 // distance of the given one. On mh_asian_male_old the registered mouth corners are 12.8% off (too
 // wide and deep); read off the slit's ends they are within 4%.
 TEST(FindMarkers, EveryMakeHumanBenchFaceWithinFivePercent) {
-  const std::string dir = test::bench_dir();
-  if (dir.empty() || !std::filesystem::exists(dir + "/cases/mh_asian_male_old"))
-    GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
-  int faces = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir + "/cases")) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind("mh_", 0) != 0) continue;
-    const FaceScene f = load_face(entry.path().string() + "/face.glb");
-    const MarkerIndices mk = load_markers(entry.path().string() + "/markers.json", uint32_t(f.mesh.positions.size()));
+  const std::vector<std::string> cases = makehuman_bench_cases();
+  if (cases.empty()) GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
+  for (const std::string& dir : cases) {
+    const std::string name = std::filesystem::path(dir).filename().string();
+    const FaceScene f = load_face(dir + "/face.glb");
+    const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
     MarkerPoints truth;
     for (int k = 0; k < marker_count; ++k) truth[k] = f.mesh.positions[mk[k]];
     expect_found(f.mesh, truth, 0.05f, name);
-    ++faces;
   }
-  EXPECT_GE(faces, 10) << "the bench's ten MakeHuman faces";
+  EXPECT_GE(cases.size(), 10u) << "the bench's ten MakeHuman faces";
 }
 
 namespace {
@@ -466,65 +478,47 @@ TEST(FindMarkers, BentoHeadChoosesTheBentoTemplate) {
     GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
   const FaceScene f = load_face(dir + "/face.glb");
   const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
-  for (const bool move : {false, true}) {
-    const TriMesh face = move ? moved(f.mesh, rotation(-20, 18, 0), 100.0f, {-7, 150, 0}) : f.mesh;
+  // As given and moved: the template's mesh. Subdivided once: another mesh (no coincidence) on the
+  // Ruth2 surface, so the Bento Maskle's rigid fit has no residual and it is chosen by the surface
+  // (the default template puts the corners 14 % off); the subdivision keeps the original vertices
+  // first, so the given markers' indices still hold.
+  for (const std::string variant : {"as given", "moved", "subdivided"}) {
+    const TriMesh face = variant == "moved"        ? moved(f.mesh, rotation(-20, 18, 0), 100.0f, {-7, 150, 0})
+                         : variant == "subdivided" ? subdivided(f.mesh)
+                                                   : f.mesh;
     MarkerSearch s;
     try {
       s = find_markers_among(face, default_maskle(), {bundled_template("bento_ruth2.glb")}, dir);
     } catch (const Error& e) {
-      FAIL() << e.what();
+      FAIL() << variant << ": " << e.what();
     }
-    EXPECT_EQ(s.template_index, 1u) << "the Bento Maskle";
-    EXPECT_EQ(s.shares, 2u) << "its mesh";
-    EXPECT_GE(s.coincidence, MarkerSearchOptions().min_coincidence);
+    EXPECT_EQ(s.template_index, 1u) << variant << ": the Bento Maskle";
+    if (variant == "subdivided") {
+      EXPECT_EQ(s.shares, 1u) << "its surface";
+      EXPECT_LT(s.coincidence, MarkerSearchOptions().min_coincidence) << "another mesh";
+      EXPECT_LE(s.residual, MarkerSearchOptions().max_shape_residual);
+    } else {
+      EXPECT_EQ(s.shares, 2u) << variant << ": its mesh";
+      EXPECT_GE(s.coincidence, MarkerSearchOptions().min_coincidence) << variant;
+    }
     const float eye = glm::length(face.positions[mk[eye_left_outer]] - face.positions[mk[eye_right_outer]]);
     for (int k = 0; k < marker_count; ++k)
       EXPECT_LE(glm::length(face.positions[s.markers[k]] - face.positions[mk[k]]), 0.10f * eye)
-          << (move ? "moved: " : "") << marker_names()[k];
+          << variant << ": " << marker_names()[k];
   }
-}
-
-// The Bento head subdivided once (bench data; skipped without it): another mesh, so no mesh
-// coincidence, but the Ruth2 surface, so the Bento Maskle's rigid fit has no residual and it is
-// chosen by the surface (the default template puts the corners 14 % off). The subdivision keeps the
-// original vertices first: the given markers' indices still hold.
-TEST(FindMarkers, SubdividedBentoHeadChoosesTheBentoTemplateByItsSurface) {
-  const std::string dir = test::bench_dir() + "/cases/bento_ruth2";
-  if (test::bench_dir().empty() || !std::filesystem::exists(dir))
-    GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
-  const FaceScene f = load_face(dir + "/face.glb");
-  const MarkerIndices mk = load_markers(dir + "/markers.json", uint32_t(f.mesh.positions.size()));
-  const TriMesh face = subdivided(f.mesh);
-  MarkerSearch s;
-  try {
-    s = find_markers_among(face, default_maskle(), {bundled_template("bento_ruth2.glb")}, dir);
-  } catch (const Error& e) {
-    FAIL() << e.what();
-  }
-  EXPECT_EQ(s.template_index, 1u) << "the Bento Maskle";
-  EXPECT_EQ(s.shares, 1u) << "its surface";
-  EXPECT_LT(s.coincidence, MarkerSearchOptions().min_coincidence) << "another mesh";
-  EXPECT_LE(s.residual, MarkerSearchOptions().max_shape_residual);
-  const float eye = glm::length(face.positions[mk[eye_left_outer]] - face.positions[mk[eye_right_outer]]);
-  for (int k = 0; k < marker_count; ++k)
-    EXPECT_LE(glm::length(face.positions[s.markers[k]] - face.positions[mk[k]]), 0.10f * eye) << marker_names()[k];
 }
 
 // The MakeHuman faces of the bench data (skipped without it) with the Bento Maskle as the other
 // template: none shares its mesh, each keeps the default template's markers.
 TEST(FindMarkers, MakeHumanBenchFacesKeepTheDefaultTemplate) {
-  const std::string dir = test::bench_dir();
-  if (dir.empty() || !std::filesystem::exists(dir + "/cases/mh_asian_male_old"))
-    GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
-  int faces = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(dir + "/cases")) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind("mh_", 0) != 0) continue;
-    const FaceScene f = load_face(entry.path().string() + "/face.glb");
+  const std::vector<std::string> cases = makehuman_bench_cases();
+  if (cases.empty()) GTEST_SKIP() << "bench data not found (MASKLE_BENCH_DIR)";
+  for (const std::string& dir : cases) {
+    const std::string name = std::filesystem::path(dir).filename().string();
+    const FaceScene f = load_face(dir + "/face.glb");
     const MarkerSearch s = find_markers_among(f.mesh, default_maskle(), {bundled_template("bento_ruth2.glb")}, name);
     EXPECT_EQ(s.template_index, 0u) << name;
     EXPECT_EQ(s.markers, find_markers(f.mesh, default_maskle(), name).markers) << name;
-    ++faces;
   }
-  EXPECT_GE(faces, 10);
+  EXPECT_GE(cases.size(), 10u);
 }
