@@ -127,6 +127,7 @@ add_executable(maskle
   src/cli/cmd_batch.cpp
   src/cli/cmd_preview.cpp
   src/cli/cmd_markers.cpp
+  src/cli/huge_pages.cpp
 )
 target_link_libraries(maskle PRIVATE maskle::batch maskle::preview maskle_report maskle::core CLI11::CLI11
                       nlohmann_json::nlohmann_json)

@@ -9,7 +9,8 @@ add_executable(maskle_make_dense_face make_dense_face.cpp)
 target_link_libraries(maskle_make_dense_face PRIVATE maskle::core nlohmann_json::nlohmann_json)
 
 # io_floor: load_face + write_unchanged, the I/O floor that `maskle fit` is compared against.
-add_executable(maskle_io_floor io_floor.cpp)
+# The floor gets the CLI's allocator (src/cli/huge_pages.cpp), so that it is the fit's own I/O.
+add_executable(maskle_io_floor io_floor.cpp ${PROJECT_SOURCE_DIR}/src/cli/huge_pages.cpp)
 target_link_libraries(maskle_io_floor PRIVATE maskle::core)
 
 # bench_stages: Google Benchmark of the fit's stages on the example face and denser versions.
