@@ -1010,8 +1010,9 @@ MarkerSearch find_markers_among(const TriMesh& face, const Maskle& first, const 
       MarkerSearch s;
       try {
         const Maskle other = others[i].load();
-        // A face much denser or coarser than the template cannot share its mesh (a refused first
-        // search measured no edge length: every other template is tried).
+        // A face much denser or coarser than the template is not searched with it: the edge ratio
+        // bounds the time (a refused first search measured no edge length: every other template
+        // is tried).
         if (face_edge0 > 0.0f) {
           const float r = face_edge0 / std::max(1e-12f, template_edge_length(other));
           tried.emplace_back("edge_ratio_" + tag, r);

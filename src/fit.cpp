@@ -152,9 +152,9 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
         tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism) > 1;
     MarkerPoints settled;
     std::exception_ptr beside_error;
-    auto settle = [&] {
-      settled = settle_markers(placed, maskle, points, mesh, nullptr, frame.size, options.registration, options.hint,
-                               &moved, &samples);
+    auto settle = [&] {  // beside: no face tree, by the condition above
+      settled = settle_markers(placed, maskle, points, mesh, face_tree.get(), frame.size, options.registration,
+                               options.hint, &moved, &samples);
     };
     if (beside) {
       tbb::task_group g;
@@ -169,8 +169,7 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
       });
       g.run_and_wait(settle);
     } else {
-      settled = settle_markers(placed, maskle, points, mesh, face_tree.get(), frame.size, options.registration,
-                               options.hint, &moved, &samples);
+      settle();
     }
     if (moved > 0) {
       points = settled;

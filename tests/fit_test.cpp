@@ -108,9 +108,7 @@ TEST(Fit, ResultsDoNotDependOnTheThreadCount) {
   EXPECT_TRUE(one == two) << "bit-identical weights with 1 and 2 threads";
 }
 
-// The registration runs beside the settling of the markers when a second thread can take it, and
-// is kept only when no marker moved: with a marker that moves and with none, the result equals
-// the one-thread run, which settles first and registers after.
+// A count of a fit's stage (-1 when absent).
 double stage_count(const FitResult& r, const std::string& stage, const std::string& name) {
   for (const StageReport& s : r.stages)
     if (s.name == stage)
@@ -119,6 +117,9 @@ double stage_count(const FitResult& r, const std::string& stage, const std::stri
   return -1.0;
 }
 
+// The registration runs beside the settling of the markers when a second thread can take it, and
+// is kept only when no marker moved: with a marker that moves and with none, the result equals
+// the one-thread run, which settles first and registers after.
 TEST(Fit, RegistrationBesideTheSettlingIsKeptOnlyWhenNoMarkerMoves) {
   Example e = load_example("mh_caricature");
   Maskle m = load_maskle(root + "/maskles/default.glb");

@@ -33,8 +33,8 @@ void print_marker_search(const MarkerSearch& search);
 std::string default_maskle_path(const std::string& file = "default.glb");
 
 // The other bundled Maskles that `markers` and `fit` without -m try as the marker template when the
-// user gave no --maskle and the face does not share the default Maskle's mesh (find_markers_among):
-// maskles/bento_ruth2.glb, when it is found (name: its path).
+// user gave no --maskle and the face shares neither the default Maskle's mesh nor its surface
+// (report.h marker_templates, found by default_maskle_path).
 std::vector<MarkerTemplate> bundled_marker_templates();
 
 // A progress line on stderr when it is a terminal (overwritten in place); nothing otherwise.

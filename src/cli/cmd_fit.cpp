@@ -104,7 +104,8 @@ int run_fit(const FitArgs& a) {
   std::string choice_warning;
   if (a.markers.empty()) {
     // No --maskle: the marker template is chosen among the bundled Maskles (find_markers_among); the
-    // fit keeps the default Maskle, with a warning when the face shares another bundled one's mesh.
+    // fit keeps the default Maskle, with a warning when the face shares another bundled one's mesh
+    // or surface.
     const std::vector<MarkerTemplate> others =
         a.maskle.empty() ? bundled_marker_templates() : std::vector<MarkerTemplate>{};
     search = search_markers(face.mesh, face.path, maskle, stages, progress, others);

@@ -22,17 +22,7 @@ void print_marker_search(const MarkerSearch& s) {
 }
 
 std::vector<MarkerTemplate> bundled_marker_templates() {
-  std::vector<MarkerTemplate> out;
-  for (const char* file : {"bento_ruth2.glb"}) {
-    std::string path;
-    try {
-      path = default_maskle_path(file);
-    } catch (const Error&) {
-      continue;  // not bundled with this installation
-    }
-    out.push_back({path, [path]() { return load_maskle(path); }});
-  }
-  return out;
+  return marker_templates([](const std::string& file) { return default_maskle_path(file); });
 }
 
 namespace {
@@ -81,7 +71,9 @@ int run_markers(const MarkersArgs& a) {
   if (a.verbose) {
     std::fprintf(stderr, "maskle markers: input %s (mesh '%s', node %d), template %s (mesh coincidence %.3f%s)\n",
                  a.input.c_str(), face.mesh_name.c_str(), face.node, used.c_str(), double(s.coincidence),
-                 s.template_index > 0 ? "; chosen: the face shares its mesh" : "");
+                 s.template_index == 0 ? ""
+                 : s.shares == 2       ? "; chosen: the face shares its mesh"
+                                       : "; chosen: the face shares its surface");
     print_marker_search(s);
     print_stages(stages);
     std::fprintf(stderr, "total: %.3f s\n", total);

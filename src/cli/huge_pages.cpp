@@ -1,12 +1,12 @@
 // Transparent huge pages for the large arrays of an executable (the CLI and the I/O floor bench):
 // a replacement of the global operator new that asks the kernel, with madvise(MADV_HUGEPAGE),
 // to back the whole 2 MiB pages of every allocation of at least 4 MiB with huge pages. Where
-// transparent huge pages are in "madvise" mode (Debian's default), a face's per-vertex arrays are
-// otherwise first touched 4 KiB at a time, and on a virtual machine each such page fault is dear:
-// measured on the 4-split example face (1.14M vertices), `maskle fit` 2.55 -> 1.46-1.51 s and the
-// I/O floor 1.04 -> 0.20-0.22 s (docs/performance.md, "Huge pages"). It changes where memory comes
-// from, not what is computed: outputs are the same bytes. Linked into executables only, never
-// into the libraries (the Python module keeps its host's allocator).
+// transparent huge pages are in "madvise" mode (as on the machine measured), a face's per-vertex
+// arrays are otherwise first touched 4 KiB at a time, and on a virtual machine each such page
+// fault is dear: measured on the 4-split example face (1.14M vertices), `maskle fit` 2.55 ->
+// 1.46-1.51 s and the I/O floor 1.04 -> 0.20-0.22 s (docs/performance.md, "Huge pages"). It
+// changes where memory comes from, not what is computed: outputs are the same bytes. Linked into
+// executables only, never into the libraries (the Python module keeps its host's allocator).
 #include <sys/mman.h>
 
 #include <cstdint>

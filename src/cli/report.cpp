@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "maskle/error.h"
 #include "maskle/gltf_io.h"
 
 namespace maskle::cli {
@@ -18,6 +19,20 @@ MarkerSearch search_markers(const TriMesh& face, const std::string& file, const 
   for (const auto& [name, value] : s.counts) st.count(name, value);
   st.count("min_confidence", lowest);
   return s;
+}
+
+std::vector<MarkerTemplate> marker_templates(const std::function<std::string(const std::string&)>& locate) {
+  std::vector<MarkerTemplate> out;
+  for (const char* file : {"bento_ruth2.glb"}) {
+    std::string path;
+    try {
+      path = locate(file);
+    } catch (const Error&) {
+      continue;  // not bundled with this installation
+    }
+    out.push_back({path, [path]() { return load_maskle(path); }});
+  }
+  return out;
 }
 
 std::string search_template(const MarkerSearch& s, const std::string& first,

@@ -1,6 +1,7 @@
 // The JSON documents the CLI writes and the Python module returns (the fit report, the marker
 // search, the compare scores): built in one place so that both give the same keys in the same order.
 #pragma once
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -21,11 +22,17 @@ namespace maskle::cli {
 MarkerSearch search_markers(const TriMesh& face, const std::string& file, const Maskle& maskle,
                             std::vector<StageReport>& stages, const Progress& progress,
                             const std::vector<MarkerTemplate>& others = {});
+// The other bundled Maskles the marker search tries as template when no Maskle is given
+// (find_markers_among): maskles/bento_ruth2.glb, as `locate(file)` finds it (name: its path; a
+// locate that throws Error means not bundled here). The CLI and the Python module each pass their
+// own way of finding bundled Maskles.
+std::vector<MarkerTemplate> marker_templates(const std::function<std::string(const std::string&)>& locate);
 // The template a search used: `first` (the Maskle's path) for template 0, else the other's name.
 std::string search_template(const MarkerSearch& search, const std::string& first,
                             const std::vector<MarkerTemplate>& others);
 // `fit` without -m when the search chose another template than the fit's Maskle (template_index > 0):
-// the warning that the face shares that template's mesh and it is the head's Maskle; "" otherwise.
+// the warning that the face shares that template's mesh or surface and it is the head's Maskle;
+// "" otherwise.
 std::string template_warning(const MarkerSearch& search, const std::string& template_path,
                              const std::string& maskle_path);
 // The markers found (vertex, position, confidence), the search's measures and the template used

@@ -97,21 +97,11 @@ std::string maskle_arg(const py::object& value) {
   return value.is_none() ? default_maskle_path() : path_arg(value, "maskle");
 }
 
-// No maskle given: the other bundled Maskles the marker search tries as template (as the CLI's
-// bundled_marker_templates: maskles/bento_ruth2.glb when found; find_markers_among).
+// No maskle given: the other bundled Maskles the marker search tries as template, found beside the
+// module as the default Maskle is (cli::marker_templates; find_markers_among).
 std::vector<MarkerTemplate> marker_templates(const py::object& maskle_value) {
-  std::vector<MarkerTemplate> out;
-  if (!maskle_value.is_none()) return out;
-  for (const char* file : {"bento_ruth2.glb"}) {
-    std::string path;
-    try {
-      path = default_maskle_path(file);
-    } catch (const Error&) {
-      continue;
-    }
-    out.push_back({path, [path]() { return load_maskle(path); }});
-  }
-  return out;
+  if (!maskle_value.is_none()) return {};
+  return cli::marker_templates([](const std::string& file) { return default_maskle_path(file); });
 }
 
 // The markers argument before the face is loaded: a file, a dict of the ten names (or a markers
@@ -604,8 +594,9 @@ for a bad file.)doc");
 
 The automatic marker search in full, the "marker_search" block of `maskle markers --report`:
 {"markers": {name: {"vertex", "position", "confidence"}}, "residual_face_units",
-"unmatched_fraction", "face_size", "axes", "hypotheses", "template", "coincidence", "warnings"}
-(template: the Maskle searched with; coincidence: the fraction of its mask's edges on face edges).
+"unmatched_fraction", "face_size", "axes", "hypotheses", "template", "coincidence", "shares", "warnings"}
+(template: the Maskle searched with; coincidence: the fraction of its mask's edges on face edges;
+shares: "mesh", "surface" or "none", how the face matched the chosen template).
 Raises as find_markers().)doc");
 
   m.def(

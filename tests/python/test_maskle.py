@@ -118,7 +118,7 @@ def test_markers_none_choose_the_bento_template():
     # No maskle: the Bento head shares maskles/bento_ruth2.glb's mesh, which finds its markers; the
     # fit keeps the default Maskle and warns (as `maskle fit` without -m).
     search = maskle.marker_search(BENTO / "face.glb")
-    assert search["template"].endswith("bento_ruth2.glb")
+    assert search["template"].endswith("bento_ruth2.glb") and search["shares"] == "mesh"
     given = json.loads((BENTO / "markers.json").read_text())["markers"]
     assert {k: v["vertex"] for k, v in search["markers"].items()} == given
     assert maskle.marker_search(BENTO / "face.glb", maskle=SOURCE / "maskles" / "default.glb")["template"].endswith(
