@@ -60,20 +60,6 @@ void BM_RayIntersect(benchmark::State& state) {
 }
 BENCHMARK(BM_RayIntersect)->DenseRange(3, 5);
 
-void BM_RayIntersectBoth(benchmark::State& state) {
-  const TriMesh m = maskle::test::icosphere(int(state.range(0)));
-  maskle::RayCaster rc(m.positions, m.triangles);
-  const auto o = random_points(kQueries, -1.5f, 1.5f, 3);
-  const auto d = random_directions(kQueries, 4);
-  size_t i = 0;
-  for (auto _ : state) {
-    benchmark::DoNotOptimize(rc.intersect_both(o[i], d[i], 0.0f));
-    i = (i + 1) % kQueries;
-  }
-  state.SetItemsProcessed(state.iterations());
-}
-BENCHMARK(BM_RayIntersectBoth)->DenseRange(3, 5);
-
 void BM_TreeBuild(benchmark::State& state) {
   const TriMesh m = maskle::test::icosphere(int(state.range(0)));
   for (auto _ : state) {

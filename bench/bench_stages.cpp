@@ -9,7 +9,7 @@
 // items_per_second = vertices per second. The stages are the ones fit_face runs (src/fit.cpp), in
 // its order, called the same way: load, weld (+ welded normals), normals (alone), face_tree (all
 // triangles in one tree) and face_tree_region (the region-first tree fit_face builds),
-// point_tree and point_tree_region (a kd-tree over all face vertices / region first),
+// point_tree (a kd-tree over all face vertices),
 // placement, registration (default method), shrink (--method paper: placement in front, then
 // shrinking; counters iterations and collision_queries), bones, transfer (rays, default
 // options, over the whole welded face: fit_face runs it on the part the mask can reach, which
@@ -187,21 +187,11 @@ void BM_FaceTreeRegion(benchmark::State& state, uint32_t k) {
   finish(state, p);
 }
 
-// A kd-tree over the face vertices (the registration's feature matching): all of them, and
-// region first (PointTree's Ball constructor).
+// A kd-tree over the face vertices (the registration's feature matching).
 void BM_PointTree(benchmark::State& state, uint32_t k) {
   const Prepared& p = prepared(k);
   for (auto _ : state) {
     PointTree t(p.mesh.positions);
-    benchmark::DoNotOptimize(&t);
-  }
-  finish(state, p);
-}
-
-void BM_PointTreeRegion(benchmark::State& state, uint32_t k) {
-  const Prepared& p = prepared(k);
-  for (auto _ : state) {
-    PointTree t(p.mesh.positions, bounding_ball(p.region, 1.0f, kReach * p.frame.size));
     benchmark::DoNotOptimize(&t);
   }
   finish(state, p);
@@ -342,7 +332,6 @@ int main(int argc, char** argv) {
     reg("face_tree", BM_FaceTree);
     reg("face_tree_region", BM_FaceTreeRegion);
     reg("point_tree", BM_PointTree);
-    reg("point_tree_region", BM_PointTreeRegion);
     reg("placement", BM_Placement);
     reg("registration", BM_Registration);
     reg("shrink", BM_Shrink)->Iterations(1);

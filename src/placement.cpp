@@ -6,8 +6,8 @@
 // frame (FaceFrame: mouth-to-eyes up, left-right lateral), the scale is the least-squares scale of
 // the landmark/marker pairs under that rotation, the translation matches the centroids and then
 // puts the mask's mouth slit (midpoint of its upper_lip_bottom and lower_lip_top landmarks) on the
-// face's slit across the tongue direction; finally the mask is moved back along the tongue
-// direction until no triangle touches the face.
+// face's slit across the tongue direction; finally, when PlacementOptions::front_offset > 0 (the
+// paper method), the mask is moved back along the tongue direction until no triangle touches the face.
 #include "maskle/placement.h"
 
 #include <algorithm>

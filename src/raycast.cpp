@@ -162,16 +162,4 @@ RayHit RayCaster::intersect(const glm::vec3& origin, const glm::vec3& direction,
   return out;
 }
 
-RayHit RayCaster::intersect_both(const glm::vec3& origin, const glm::vec3& direction, float max_distance) const {
-  const float len = glm::length(direction);
-  if (!(len > 0.0f) || !std::isfinite(len)) return RayHit{};
-  const glm::vec3 d = direction / len;
-  const float far = (max_distance > 0.0f) ? max_distance : std::numeric_limits<float>::infinity();
-  RayHit fwd = intersect(origin, d, 0.0f, far);
-  RayHit bwd = intersect(origin, -d, 0.0f, far);
-  if (bwd.hit) bwd.t = -bwd.t;
-  if (fwd.hit && bwd.hit) return (-bwd.t < fwd.t) ? bwd : fwd;  // ties go forward
-  return fwd.hit ? fwd : bwd;
-}
-
 }  // namespace maskle

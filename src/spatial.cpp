@@ -591,61 +591,38 @@ using PSplitter = CGAL::Sliding_midpoint<PTraits>;
 using PKdTree = CGAL::Kd_tree<PTraits, PSplitter, CGAL::Tag_true, CGAL::Tag_true>;
 using PSearch = CGAL::Orthogonal_k_neighbor_search<PTraits, PDistance, PSplitter, PKdTree>;
 
-// One set of points and its kd-tree; `ids` maps local indices to the caller's (empty: identity).
+// A set of points and its kd-tree.
 struct PointPart {
   std::vector<PPoint> points;
-  std::vector<uint32_t> ids;
   std::unique_ptr<PSearch::Tree> tree;
 
   void build() {
-    points.shrink_to_fit();
-    ids.shrink_to_fit();
     if (points.empty()) return;  // no tree over nothing (CGAL's build reads its first point); nearest() checks
     tree = std::make_unique<PSearch::Tree>(boost::counting_iterator<uint32_t>(0),
                                            boost::counting_iterator<uint32_t>(uint32_t(points.size())),
                                            PSearch::Splitter(), PTraits(IndexedPoints{&points}));
     tree->build();  // build now: later const queries are then thread-safe
   }
-  // (squared distance, caller's index) of the k nearest, nearest first.
+  // (squared distance, index) of the k nearest, nearest first.
   void nearest(const PPoint& q, uint32_t k, std::vector<std::pair<double, uint32_t>>& out) const {
     out.clear();
     if (points.empty()) return;
     PDistance dist(IndexedPoints{&points});
     PSearch search(*tree, q, k, 0, true, dist);
     for (auto it = search.begin(); it != search.end(); ++it)
-      out.emplace_back(it->second, ids.empty() ? it->first : ids[it->first]);
+      out.emplace_back(it->second, it->first);
   }
 };
 }  // namespace
 
 struct PointTree::Impl {
-  PointPart region;   // the points inside the ball (all without a ball); built now
-  PointPart outside;  // the others; built on first need
-  bool cropped = false;
-  PPoint centre{0, 0, 0};
-  double inner = 0.0;
-  mutable std::once_flag once;
+  PointPart all;
 };
 
 PointTree::PointTree(const std::vector<glm::vec3>& pts) : impl_(std::make_unique<Impl>()) {
-  impl_->region.points.reserve(pts.size());
-  for (const glm::vec3& p : pts) impl_->region.points.emplace_back(p.x, p.y, p.z);
-  impl_->region.build();
-}
-
-PointTree::PointTree(const std::vector<glm::vec3>& pts, const Ball& ball) : impl_(std::make_unique<Impl>()) {
-  Impl& im = *impl_;
-  im.centre = PPoint(ball.centre.x, ball.centre.y, ball.centre.z);
-  im.inner = double(ball.radius) * (1.0 - 1e-6);
-  for (size_t i = 0; i < pts.size(); ++i) {
-    const PPoint p(pts[i].x, pts[i].y, pts[i].z);
-    PointPart& part = std::sqrt(CGAL::squared_distance(p, im.centre)) <= double(ball.radius) ? im.region : im.outside;
-    part.points.push_back(p);
-    part.ids.push_back(uint32_t(i));
-  }
-  im.cropped = !im.outside.points.empty();
-  if (!im.cropped) im.region.ids.clear();  // everything inside: identity
-  im.region.build();
+  impl_->all.points.reserve(pts.size());
+  for (const glm::vec3& p : pts) impl_->all.points.emplace_back(p.x, p.y, p.z);
+  impl_->all.build();
 }
 
 PointTree::~PointTree() = default;
@@ -653,21 +630,9 @@ PointTree::~PointTree() = default;
 void PointTree::nearest(const glm::vec3& p, uint32_t k, std::vector<uint32_t>& out) const {
   out.clear();
   const Impl& im = *impl_;
-  if (k == 0 || (im.region.points.empty() && im.outside.points.empty())) return;
-  const PPoint q(p.x, p.y, p.z);
-  thread_local std::vector<std::pair<double, uint32_t>> found, other;
-  im.region.nearest(q, k, found);
-  if (im.cropped) {
-    // Exact when the k-th found is nearer than anything outside can be.
-    const double reach = found.size() == k ? std::sqrt(found.back().first) : std::numeric_limits<double>::infinity();
-    if (!(std::sqrt(CGAL::squared_distance(q, im.centre)) + reach <= im.inner)) {
-      std::call_once(im.once, [&im] { const_cast<PointPart&>(im.outside).build(); });
-      im.outside.nearest(q, k, other);
-      found.insert(found.end(), other.begin(), other.end());
-      std::stable_sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-      if (found.size() > k) found.resize(k);
-    }
-  }
+  if (k == 0 || im.all.points.empty()) return;
+  thread_local std::vector<std::pair<double, uint32_t>> found;
+  im.all.nearest(PPoint(p.x, p.y, p.z), k, found);
   for (const auto& f : found) out.push_back(f.second);
 }
 

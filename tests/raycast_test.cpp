@@ -103,30 +103,6 @@ TEST(RayCaster, RespectsTNearAndTFar) {
   EXPECT_FALSE(rc.intersect(o, d, 5.0f, 1.0f).hit) << "empty interval t_far < t_near";
 }
 
-TEST(RayCaster, IntersectBothChoosesTheNearerSide) {
-  const TriMesh& m = sphere();
-  RayCaster rc(m.positions, m.triangles);
-  RayHit up = rc.intersect_both({0, 0, 0.5f}, {0, 0, 1}, 0.0f);
-  ASSERT_TRUE(up.hit) << "inside point hits";
-  EXPECT_NEAR(up.t, 0.5f, kSphereTol) << "forward side is nearer: positive t";
-
-  RayHit down = rc.intersect_both({0, 0, 0.5f}, {0, 0, -1}, 0.0f);
-  ASSERT_TRUE(down.hit) << "inside point hits";
-  EXPECT_NEAR(down.t, -0.5f, kSphereTol) << "backward side is nearer: negative t";
-  EXPECT_EQ(down.triangle, up.triangle) << "both find the triangle at the top";
-  const glm::vec3 p = glm::vec3(0, 0, 0.5f) + down.t * glm::vec3(0, 0, -1);
-  EXPECT_LT(glm::length(reconstruct(m, down) - p), 1e-4f) << "barycentric of the backward hit reconstructs it";
-
-  RayHit behind = rc.intersect_both({0, 0, -3}, {0, 0, -5}, 0.0f);
-  ASSERT_TRUE(behind.hit) << "only the backward ray hits; non-unit direction";
-  EXPECT_NEAR(behind.t, -2.0f, kSphereTol) << "signed distance along the unit direction";
-  EXPECT_FALSE(rc.intersect_both({0, 0, -3}, {0, 0, -1}, 1.5f).hit) << "beyond max_distance";
-  EXPECT_TRUE(rc.intersect_both({0, 0, -3}, {0, 0, -1}, 2.5f).hit) << "within max_distance";
-  EXPECT_TRUE(rc.intersect_both({0, 0, -3}, {0, 0, -1}, -1.0f).hit) << "max_distance <= 0 means infinite";
-  EXPECT_FALSE(rc.intersect_both({0, 1.5f, -3}, {0, 0, 1}, 0.0f).hit) << "line beside the sphere misses both ways";
-  EXPECT_FALSE(rc.intersect_both({0, 0, 0}, {0, 0, 0}, 0.0f).hit) << "zero direction misses";
-}
-
 TEST(RayCaster, GridHitReportsTheRightTriangle) {
   const TriMesh g = test::grid(4, 4, -1, 1, -1, 1, 0.25f);
   RayCaster rc(g.positions, g.triangles);
@@ -142,7 +118,7 @@ TEST(RayCaster, GridHitReportsTheRightTriangle) {
 TEST(RayCaster, EmptyCasterMisses) {
   RayCaster none({}, {});
   EXPECT_FALSE(none.intersect({0, 0, 0}, {0, 0, 1}, 0.0f, 1e30f).hit) << "no geometry at all";
-  EXPECT_FALSE(none.intersect_both({0, 0, 0}, {0, 0, 1}, 0.0f).hit) << "no geometry, both ways";
+  EXPECT_FALSE(none.intersect({0, 0, 0}, {0, 0, -1}, 0.0f, 1e30f).hit) << "no geometry, the other way";
   RayCaster no_triangles({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}, {});
   EXPECT_FALSE(no_triangles.intersect({0.1f, 0.1f, -1}, {0, 0, 1}, 0.0f, 10.0f).hit) << "positions, no triangles";
 }
@@ -185,7 +161,7 @@ TEST(RayCaster, ConcurrentQueriesMatchSingleThread) {
   for (size_t i = 0; i < dirs.size(); ++i) origins.push_back({u(rng), u(rng), u(rng)});
 
   auto run = [&](size_t i) {
-    return std::make_pair(rc.intersect(origins[i], dirs[i], 0.0f, 10.0f), rc.intersect_both(origins[i], dirs[i], 0.0f));
+    return std::make_pair(rc.intersect(origins[i], dirs[i], 0.0f, 10.0f), rc.intersect(origins[i], -dirs[i], 0.0f, 10.0f));
   };
   std::vector<std::pair<RayHit, RayHit>> expected(dirs.size()), got(dirs.size());
   for (size_t i = 0; i < dirs.size(); ++i) expected[i] = run(i);

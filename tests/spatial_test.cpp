@@ -381,21 +381,6 @@ TEST(SpatialPointTree, SameAsBruteForce) {
   }
 }
 
-TEST(SpatialPointTree, RegionFirstSameAsBruteForce) {
-  for (const auto& [name, pts] : point_sets()) {
-    const Ball all = bounding_ball(pts);
-    for (float scale : {0.0f, 0.3f, 0.7f, 1.5f}) {
-      const PointTree tree(pts, Ball{all.centre + 0.2f * all.radius, all.radius * scale});
-      std::vector<uint32_t> got;
-      for (const glm::vec3& q : queries_for(pts))
-        for (uint32_t k : {1u, 16u, uint32_t(pts.size()) + 1u}) {
-          tree.nearest(q, k, got);
-          ASSERT_TRUE(are_nearest(pts, q, k, got)) << name << ", ball scale " << scale << ", k " << k;
-        }
-    }
-  }
-}
-
 TEST(SpatialPointTree, ZeroKAndNoPoints) {
   std::vector<uint32_t> got{7};
   PointTree(sphere().positions).nearest(glm::vec3(0.0f), 0, got);
@@ -403,14 +388,11 @@ TEST(SpatialPointTree, ZeroKAndNoPoints) {
   got = {7};
   PointTree(std::vector<glm::vec3>{}).nearest(glm::vec3(0.0f), 5, got);
   EXPECT_TRUE(got.empty());
-  got = {7};
-  PointTree(std::vector<glm::vec3>{}, Ball{glm::vec3(0.0f), 1.0f}).nearest(glm::vec3(0.0f), 5, got);
-  EXPECT_TRUE(got.empty());
 }
 
-TEST(SpatialPointTree, ConcurrentRegionFirstQueries) {
+TEST(SpatialPointTree, ConcurrentQueries) {
   const std::vector<glm::vec3>& pts = sphere().positions;
-  const PointTree tree(pts, Ball{glm::vec3(0.8f, 0.0f, 0.0f), 0.5f});  // outside built on first need
+  const PointTree tree(pts);
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> u(-1.5f, 1.5f);
   std::vector<glm::vec3> q(2000);

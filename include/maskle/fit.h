@@ -22,7 +22,7 @@
 namespace maskle {
 
 enum class Method {
-  maskle,  // default: placement on the face, shrink, non-rigid registration, robust transfer
+  maskle,  // default: placement on the face, markers settled, non-rigid registration, robust transfer
   paper,   // the paper exactly: placement in front, shrinking with collision freeze, rays + Shepard
 };
 enum class TransferKind {

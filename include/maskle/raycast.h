@@ -28,10 +28,6 @@ class RayCaster {
   // (t is then in units of |direction|). Thread-safe.
   RayHit intersect(const glm::vec3& origin, const glm::vec3& direction, float t_near, float t_far) const;
 
-  // Bidirectional (infinite both ways, paper 3.3): the nearer of the hits along +direction and
-  // -direction within max_distance; t is signed (negative = behind). Thread-safe.
-  RayHit intersect_both(const glm::vec3& origin, const glm::vec3& direction, float max_distance) const;
-
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

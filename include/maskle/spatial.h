@@ -71,11 +71,6 @@ namespace maskle {
 class PointTree {
  public:
   explicit PointTree(const std::vector<glm::vec3>& points);
-  // Region-first: the points inside `region` are searched first; the others (their tree built on
-  // first need) only when the k found are not provably the nearest (the ball through the k-th
-  // leaves the region, or fewer than k were inside). Indices are into `points`. Same answers as
-  // the whole set up to the order of equidistant points.
-  PointTree(const std::vector<glm::vec3>& points, const Ball& region);
   ~PointTree();
   PointTree(const PointTree&) = delete;
   PointTree& operator=(const PointTree&) = delete;
