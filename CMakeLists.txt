@@ -216,7 +216,7 @@ if(MASKLE_BUILD_TESTS)
     add_test(NAME python_module
              COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
     set_tests_properties(python_module PROPERTIES
-      ENVIRONMENT "PYTHONPATH=${MASKLE_PYTHON_MODULE_DIR};MASKLE_BIN=$<TARGET_FILE:maskle>;MASKLE_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}")
+      ENVIRONMENT "PYTHONPATH=${MASKLE_PYTHON_MODULE_DIR};MASKLE_BIN=$<TARGET_FILE:maskle>;MASKLE_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR};MASKLE_BENCH_DIR=${MASKLE_BENCH_DIR}")
   else()
     add_test(NAME python_module COMMAND sh -c
              "echo 'python_module skipped: the Python module was not built (install python3-dev pybind11-dev)'; exit 77")

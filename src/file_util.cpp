@@ -99,7 +99,11 @@ class FdBuf : public std::streambuf {
 
 }  // namespace
 
-void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& fill) {
+namespace {
+
+// Writes `fill`'s bytes to a new temporary file beside `path`, flushed to disk; returns its name.
+// On failure the temporary is removed and Error(output, path, ...) is thrown.
+std::string write_temporary(const std::string& path, const std::function<void(std::ostream&)>& fill) {
   std::string dir = ".";
   std::string::size_type slash = path.find_last_of('/');
   if (slash != std::string::npos) dir = slash == 0 ? "/" : path.substr(0, slash);
@@ -136,10 +140,43 @@ void write_file_atomic(const std::string& path, const std::function<void(std::os
     ::unlink(name.data());
     throw Error(ExitCode::output, path, "", std::string("write failed: ") + std::strerror(e));
   }
-  if (std::rename(name.data(), path.c_str()) != 0) {
+  return std::string(name.data());
+}
+
+void rename_temporary(const std::string& temporary, const std::string& path) {
+  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
     int e = errno;
-    ::unlink(name.data());
+    ::unlink(temporary.c_str());
     throw Error(ExitCode::output, path, "", std::string("cannot rename the temporary file: ") + std::strerror(e));
+  }
+}
+
+}  // namespace
+
+void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& fill) {
+  rename_temporary(write_temporary(path, fill), path);
+}
+
+void write_files_atomic(const std::vector<std::pair<std::string, std::function<void(std::ostream&)>>>& files) {
+  for (const auto& f : files) {
+    struct stat st {};
+    if (::stat(f.first.c_str(), &st) == 0 && S_ISDIR(st.st_mode))
+      throw Error(ExitCode::output, f.first, "", "is a directory");
+  }
+  std::vector<std::string> written;
+  try {
+    for (const auto& f : files) written.push_back(write_temporary(f.first, f.second));
+  } catch (...) {
+    for (const std::string& t : written) ::unlink(t.c_str());
+    throw;
+  }
+  for (size_t i = 0; i < files.size(); ++i) {
+    try {
+      rename_temporary(written[i], files[i].first);
+    } catch (...) {
+      for (size_t k = i + 1; k < written.size(); ++k) ::unlink(written[k].c_str());
+      throw;
+    }
   }
 }
 

@@ -28,8 +28,24 @@ static int marker_index(const std::string& name) {
 
 MarkerIndices parse_markers(const std::string& json_text, uint32_t vertex_count, const std::string& file) {
   nlohmann::json doc;
+  // nlohmann keeps only the last value of a duplicated key: the parser's callback sees each key,
+  // and records the first marker name given twice inside the top-level "markers" object.
+  std::string top_key, duplicate;
+  std::set<std::string> keys;
+  int markers_objects = 0;
+  auto on_event = [&](int depth, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+    if (event != nlohmann::json::parse_event_t::key) return true;
+    const std::string key = parsed.get<std::string>();
+    if (depth == 1) {
+      top_key = key;
+      if (key == "markers" && ++markers_objects > 1 && duplicate.empty()) duplicate = "markers";
+    } else if (depth == 2 && top_key == "markers" && !keys.insert(key).second && duplicate.empty()) {
+      duplicate = "markers." + key;
+    }
+    return true;
+  };
   try {
-    doc = nlohmann::json::parse(json_text);
+    doc = nlohmann::json::parse(json_text, on_event);
   } catch (const nlohmann::json::parse_error& e) {
     // e.byte is the position of the error; keep the message on one line.
     throw input_error(file, "", "JSON syntax error at byte " + std::to_string(e.byte));
@@ -41,15 +57,9 @@ MarkerIndices parse_markers(const std::string& json_text, uint32_t vertex_count,
     throw input_error(file, "markers", "missing: expected {\"markers\": {\"mouth_corner_left\": i, ...}}");
   const nlohmann::json& m = doc["markers"];
   if (!m.is_object()) throw input_error(file, "markers", "must be an object of ten name: vertex index pairs");
+  if (!duplicate.empty()) throw input_error(file, duplicate, "given more than once");
   MarkerIndices out{};
   std::array<bool, marker_count> seen{};
-  // nlohmann keeps only the last value of a duplicated key: detect duplicates in the raw text.
-  for (const char* name : marker_names()) {
-    std::string key = std::string("\"") + name + "\"";
-    size_t first = json_text.find(key);
-    if (first != std::string::npos && json_text.find(key, first + key.size()) != std::string::npos)
-      throw input_error(file, std::string("markers.") + name, "given more than once");
-  }
   for (auto it = m.begin(); it != m.end(); ++it) {
     int k = marker_index(it.key());
     if (k < 0)

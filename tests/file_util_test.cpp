@@ -53,6 +53,31 @@ TEST(FileUtil, FailedStreamLeavesThePreviousFile) {
   EXPECT_EQ(entries(dir), 1u) << "the temporary of the failed write is removed";
 }
 
+// A .gltf and its .bin: a failure in the second file leaves both previous files, and no
+// temporary; a target that is a directory is refused before anything is written.
+TEST(FileUtil, FilesWrittenAsOneStep) {
+  const std::string dir = fresh_dir("file_util_pair");
+  auto text = [](const std::string& s) { return [s](std::ostream& out) { out << s; }; };
+  maskle::write_files_atomic({{dir + "/a.bin", text("old bin")}, {dir + "/a.gltf", text("old gltf")}});
+  EXPECT_EQ(maskle::read_file(dir + "/a.bin"), "old bin");
+  EXPECT_THROW(maskle::write_files_atomic({{dir + "/a.bin", text("new bin")},
+                                           {dir + "/a.gltf",
+                                            [](std::ostream& out) {
+                                              out << "half";
+                                              throw std::runtime_error("serialiser failed");
+                                            }}}),
+               std::runtime_error);
+  EXPECT_EQ(maskle::read_file(dir + "/a.bin"), "old bin") << "the first file is not replaced when the second fails";
+  EXPECT_EQ(maskle::read_file(dir + "/a.gltf"), "old gltf");
+  EXPECT_EQ(entries(dir), 2u) << "both temporaries are removed";
+  std::filesystem::create_directory(dir + "/d.gltf");
+  EXPECT_THROW(maskle::write_files_atomic({{dir + "/d.bin", text("bin")}, {dir + "/d.gltf", text("gltf")}}),
+               maskle::Error);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/d.bin")) << "nothing is written when a target is a directory";
+  maskle::write_files_atomic({{dir + "/a.bin", text("new bin")}, {dir + "/a.gltf", text("new gltf")}});
+  EXPECT_EQ(maskle::read_file(dir + "/a.bin") + maskle::read_file(dir + "/a.gltf"), "new binnew gltf");
+}
+
 TEST(FileUtil, WriteIntoAMissingDirectoryIsAnOutputError) {
   const std::string dir = fresh_dir("file_util_missing");
   try {

@@ -216,10 +216,9 @@ v.validateBytes(new Uint8Array(fs.readFileSync(f)), {uri: f, maxIssues: 100,
       EXPECT_EQ(val_.errors, 0) << path << ": validator errors:\n" << val_.output;     \
       EXPECT_EQ(val_.warnings, 0) << path << ": validator warnings:\n" << val_.output; \
     } else {                                                                           \
-      std::printf(                                                                     \
-          "[ NOTE     ] validator not available (run tools/install-deps.sh or set "    \
-          "MASKLE_VALIDATOR); %s not validated\n",                                     \
-          std::string(path).c_str());                                                  \
+      ADD_FAILURE() << "validator not available (run tools/install-deps.sh or set "    \
+                       "MASKLE_VALIDATOR); "                                           \
+                    << path << " not validated";                                       \
     }                                                                                  \
   } while (0)
 

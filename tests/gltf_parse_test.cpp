@@ -114,6 +114,21 @@ TEST(GltfIo, IndexOutOfRange) {
   expect_input_error(p, {"accessors[1]", "index 9"}, "index out of range");
 }
 
+TEST(GltfIo, AttributeAccessorOrSceneThatDoesNotExist) {
+  Gltf g;
+  g.mesh_node("face", {quad_primitive(g)});
+  Gltf bad_position = g;
+  bad_position.doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 999;
+  bad_position.write_glb(tmp_path("badposition.glb"));
+  expect_input_error(tmp_path("badposition.glb"),
+                     {"meshes[0].primitives[0].attributes.POSITION", "accessor 999 does not exist"},
+                     "POSITION accessor out of range");
+  Gltf bad_scene = g;
+  bad_scene.doc["scene"] = 7;
+  bad_scene.write_glb(tmp_path("badscene.glb"));
+  expect_input_error(tmp_path("badscene.glb"), {"scene", "scene 7 does not exist"}, "default scene out of range");
+}
+
 TEST(GltfIo, NanPosition) {
   Gltf g;
   std::vector<float> q = kQuad;

@@ -39,7 +39,9 @@ TEST(Markers, RejectsBadFilesNamingTheField) {
   EXPECT_NE(error_of(missing).find("markers.nose"), std::string::npos) << "extra name: " << error_of(missing);
   std::string dup = j;
   dup.replace(dup.find("\"eye_right_outer\": 10"), 21, "\"eye_right_outer\": 10, \"eye_right_outer\": 11");
-  EXPECT_NE(error_of(dup).find("more than once"), std::string::npos) << error_of(dup);
+  EXPECT_NE(error_of(dup).find("markers.eye_right_outer: given more than once"), std::string::npos) << error_of(dup);
+  const std::string twice = "{\"markers\": {}, " + j.substr(1);
+  EXPECT_NE(error_of(twice).find("m.json: markers: given more than once"), std::string::npos) << error_of(twice);
   std::string same = j;
   same.replace(same.find("\"eye_right_outer\": 10"), 21, "\"eye_right_outer\": 9");
   EXPECT_NE(error_of(same).find("same vertex as eye_right_inner"), std::string::npos) << error_of(same);
@@ -51,6 +53,13 @@ TEST(Markers, RejectsBadFilesNamingTheField) {
   std::string drop = j;
   drop.replace(drop.find(", \"eye_right_outer\": 10"), 22, "");
   EXPECT_NE(error_of(drop).find("markers.eye_right_outer: missing"), std::string::npos) << error_of(drop);
+}
+
+// A marker name elsewhere in the file (a value, a key of another object) is not a second marker.
+TEST(Markers, NamesOutsideTheMarkersObjectAreNotDuplicates) {
+  const std::string j = good_json();
+  const std::string noted = R"({"note": "mouth_corner_left", "by": {"mouth_corner_left": 3}, )" + j.substr(1);
+  EXPECT_EQ(parse_markers(noted, 100, "m.json"), parse_markers(j, 100, "m.json")) << error_of(noted);
 }
 
 TEST(Markers, FaceFrameOfCanonicalMarkers) {

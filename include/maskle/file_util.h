@@ -3,6 +3,8 @@
 #include <functional>
 #include <iosfwd>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace maskle {
 
@@ -17,6 +19,12 @@ void write_file_atomic(const std::string& path, const std::string& data);
 // The same, with the bytes streamed by `fill` into the temporary file (no copy in memory of a
 // large output). An exception from `fill` removes the temporary and propagates.
 void write_file_atomic(const std::string& path, const std::function<void(std::ostream&)>& fill);
+
+// Several files written as one step (a .gltf and its .bin): every file goes to a temporary beside
+// it first, and only when all are written are they renamed over their targets, in order. A
+// failure while writing (disk full, a file size limit) removes every temporary and leaves each
+// previous file as it was; a target that is a directory is refused before anything is written.
+void write_files_atomic(const std::vector<std::pair<std::string, std::function<void(std::ostream&)>>>& files);
 
 // True when both paths name the same existing file (or the same path).
 bool same_file(const std::string& a, const std::string& b);

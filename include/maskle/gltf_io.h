@@ -36,6 +36,7 @@ struct FaceScene {
   glm::mat4 world{1.0f};                           // world matrix of the face node
   std::vector<uint32_t> primitive_vertex_offsets;  // #primitives + 1, into mesh.positions
   std::vector<std::string> warnings;               // e.g. "several triangle meshes; picked 'face'"
+  std::vector<std::string> files;  // the file and the external buffers and images read (none from memory)
   // A face that already has a skin (a character rigged for the body): its skin index, -1 when
   // none, and the names of its joints. The geometry is then the skin's rest pose.
   int skin = -1;
@@ -114,6 +115,11 @@ void check_rig_write_options(const FaceScene& face, const std::vector<std::strin
 // write_rigged_face with options; the 3-argument form uses the defaults.
 RigWriteReport write_rigged_face(const FaceScene& face, const FaceRig& rig, const std::string& path,
                                  const RigWriteOptions& options);
+
+// The files the writers write for `path`: the path itself and, for a .gltf, the <stem>.bin beside
+// it. Error(usage) for a path that does not end in .glb or .gltf (any case), so that a command can
+// refuse it before any work.
+std::vector<std::string> output_files(const std::string& path);
 
 // Writes the input unchanged through the same writer (the I/O floor of the benchmarks).
 void write_unchanged(const FaceScene& face, const std::string& path);

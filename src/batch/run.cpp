@@ -89,10 +89,20 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
   const BatchEntry& e = item.entry;
   try {
     if (item.status != BatchStatus::skipped) {
-      for (const std::string* in : {&e.face, &e.markers, &e.maskle, &e.gold})
-        if (!in->empty() && same_file(*in, e.output))
-          throw Error(ExitCode::usage, e.output, "output", "the output path is one of the inputs");
+      // Before any work: the output's format (output_files refuses what is not .glb or .gltf), and
+      // the files it writes (a .gltf's .bin too) against the inputs, the face's own buffers included.
+      const std::vector<std::string> written = output_files(e.output);
+      auto refuse_inputs = [&](const std::vector<std::string>& inputs) {
+        for (const std::string& out : written)
+          for (const std::string& in : inputs)
+            if (!in.empty() && same_file(in, out))
+              throw Error(ExitCode::usage, e.output, "output",
+                          out == e.output ? "the output path is one of the inputs"
+                                          : "'" + out + "' (the .gltf's buffer) is one of the inputs");
+      };
+      refuse_inputs({e.face, e.markers, e.maskle, e.gold});
       FaceScene face = load_face(e.face);
+      refuse_inputs(face.files);
       replace_existing_joints(face, maskle->joint_names);
       item.vertices = unsigned(face.mesh.positions.size());
       item.warnings = face.warnings;

@@ -46,6 +46,17 @@ void print_stages(const std::vector<StageReport>& stages);
 // A number as printf's %g writes it: help texts state the options' defaults with it.
 std::string number_text(double value);
 
+// An output of a command: its option, its path (empty: not given), and whether a glTF is written
+// there (a .glb, or a .gltf with its .bin beside it).
+struct OutputPath {
+  std::string option, path;
+  bool gltf = false;
+};
+// Refuses, before any work, with Error(usage) (exit 1): a glTF output that does not end in .glb or
+// .gltf, an output that is one of `inputs` (a .gltf's .bin included), two outputs that are the
+// same file; and with Error(output) (exit 4) an output whose directory does not exist.
+void check_outputs(const std::vector<std::string>& inputs, const std::vector<OutputPath>& outputs);
+
 // Writes JSON to a file atomically (Error(output) on failure).
 void write_json(const std::string& path, const nlohmann::ordered_json& doc);
 

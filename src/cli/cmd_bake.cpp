@@ -35,9 +35,10 @@ int run_bake(const BakeArgs& a) {
     throw Error(ExitCode::usage, "", a.golds.size() < a.markers.size() ? "--gold" : "--markers",
                 "--gold and -m/--markers come in pairs: " + std::to_string(a.golds.size()) + " --gold, " +
                     std::to_string(a.markers.size()) + " --markers");
-  for (size_t i = 0; i < a.golds.size(); ++i)
-    if (same_file(a.golds[i], a.output) || same_file(a.markers[i], a.output))
-      throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs");
+  std::vector<std::string> inputs = a.golds;
+  inputs.insert(inputs.end(), a.markers.begin(), a.markers.end());
+  inputs.push_back(a.maskle);
+  check_outputs(inputs, {{"--output", a.output, true}});
   const FitOptions fit_options = fit_options_for(a.method == "paper" ? Method::paper : Method::maskle);
   SkinnedMesh gold = load_skinned(a.golds[0]);
   MarkerIndices markers = load_markers(a.markers[0], uint32_t(gold.mesh.positions.size()));

@@ -58,8 +58,8 @@ int run_fit(const FitArgs& a) {
   auto threads = limit_threads(a.threads);
   if (same_file(a.input, a.output))
     throw Error(ExitCode::usage, a.output, "--output", "the output path is the input; choose another file");
-  if ((!a.markers.empty() && same_file(a.markers, a.output)) || (!a.maskle.empty() && same_file(a.maskle, a.output)))
-    throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs; choose another file");
+  const std::vector<OutputPath> outputs = {{"--output", a.output, true}, {"--report", a.report}};
+  check_outputs({a.input, a.markers, a.maskle.empty() ? default_maskle_path() : a.maskle}, outputs);
   RigWriteOptions write_options;
   write_options.parent_joint = a.parent_joint;
   for (const std::string& b : a.bind) {
@@ -90,6 +90,7 @@ int run_fit(const FitArgs& a) {
   {
     StageTimer st(stages, progress, "load");
     face = load_face(a.input, FaceLoadOptions{a.mesh, a.node});
+    check_outputs(face.files, outputs);  // and the face's external buffers and images
     if (!a.markers.empty()) markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
     maskle = load_maskle(maskle_path);
     replace_existing_joints(face, maskle.joint_names,
@@ -148,7 +149,6 @@ int run_fit(const FitArgs& a) {
     st.count("dropped_influences", double(written.dropped_influences));
   }
   warnings.insert(warnings.end(), written.warnings.begin(), written.warnings.end());
-  for (const std::string& w : warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
   result.warnings.insert(result.warnings.end(), written.warnings.begin(), written.warnings.end());
   const double total = seconds_since(t0);
   if (a.verbose) {
@@ -165,6 +165,7 @@ int run_fit(const FitArgs& a) {
     header.output = a.output;
     write_json(a.report, fit_report_json(header, settings, result, stages, result.warnings, total));
   }
+  for (const std::string& w : warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
   return 0;
 }
 

@@ -35,11 +35,9 @@ struct MarkersArgs {
 
 int run_markers(const MarkersArgs& a) {
   auto threads = limit_threads(a.threads);
-  if (same_file(a.input, a.output) || (!a.maskle.empty() && same_file(a.maskle, a.output)))
-    throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs; choose another file");
-  if (!a.preview.empty() && (same_file(a.input, a.preview) || a.preview == a.output))
-    throw Error(ExitCode::usage, a.preview, "--preview", "the preview path is the input or the output");
   const std::string maskle_path = a.maskle.empty() ? default_maskle_path() : a.maskle;
+  const std::vector<OutputPath> outputs = {{"--output", a.output}, {"--report", a.report}, {"--preview", a.preview}};
+  check_outputs({a.input, maskle_path}, outputs);
   std::vector<StageReport> stages;
   const Progress progress = terminal_progress(!a.quiet && !a.verbose);
   const auto t0 = std::chrono::steady_clock::now();
@@ -48,16 +46,18 @@ int run_markers(const MarkersArgs& a) {
   {
     StageTimer st(stages, progress, "load");
     face = load_face(a.input, FaceLoadOptions{a.mesh, a.node});
+    check_outputs(face.files, outputs);  // and the face's external buffers and images
     maskle = load_maskle(maskle_path);
     count_loaded(st, face, maskle);
   }
-  for (const std::string& w : face.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
   // No --maskle: the template is chosen among the bundled Maskles (find_markers_among).
   const std::vector<MarkerTemplate> others =
       a.maskle.empty() ? bundled_marker_templates() : std::vector<MarkerTemplate>{};
   const MarkerSearch s = search_markers(face.mesh, face.path, maskle, stages, progress, others);
   const std::string used = search_template(s, maskle_path, others);
-  for (const std::string& w : s.warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
+  // Warnings are printed once the markers are written: a run that fails prints its one error line.
+  std::vector<std::string> warnings = face.warnings;
+  warnings.insert(warnings.end(), s.warnings.begin(), s.warnings.end());
   {
     StageTimer st(stages, progress, "write");
     write_file_atomic(a.output, markers_to_json(s.markers));
@@ -89,6 +89,7 @@ int run_markers(const MarkersArgs& a) {
     doc["total_seconds"] = total;
     write_json(a.report, doc);
   }
+  for (const std::string& w : warnings) std::fprintf(stderr, "maskle: warning: %s\n", w.c_str());
   return 0;
 }
 

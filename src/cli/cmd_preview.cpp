@@ -24,8 +24,7 @@ struct PreviewArgs {
 
 int run_preview(const PreviewArgs& a) {
   auto threads = limit_threads(a.threads);
-  if (same_file(a.input, a.output) || (!a.gold.empty() && same_file(a.gold, a.output)))
-    throw Error(ExitCode::usage, a.output, "--output", "the output path is one of the inputs; choose another file");
+  check_outputs({a.input, a.gold, a.gold_weights}, {{"--output", a.output}});
   Progress progress = terminal_progress(!a.quiet && !a.verbose);
   std::vector<StageReport> stages;
   SkinnedMesh gold, result;

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <glm/geometric.hpp>
@@ -69,6 +70,32 @@ std::string number_text(double value) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%g", value);
   return buf;
+}
+
+void check_outputs(const std::vector<std::string>& inputs, const std::vector<OutputPath>& outputs) {
+  std::vector<std::pair<std::string, std::string>> files;  // (option, file), every file written
+  for (const OutputPath& o : outputs) {
+    if (o.path.empty()) continue;
+    for (const std::string& in : inputs)  // first: the plainest reason
+      if (!in.empty() && same_file(in, o.path))
+        throw Error(ExitCode::usage, o.path, o.option, "the output path is one of the inputs; choose another file");
+    const std::vector<std::string> written = o.gltf ? output_files(o.path) : std::vector<std::string>{o.path};
+    for (const std::string& f : written) {
+      const std::string what = f == o.path ? std::string("the output path") : "'" + f + "' (the .gltf's buffer)";
+      for (const std::string& in : inputs)
+        if (!in.empty() && same_file(in, f))
+          throw Error(ExitCode::usage, o.path, o.option, what + " is one of the inputs; choose another file");
+      for (const auto& [option, other] : files)
+        if (same_file(other, f))
+          throw Error(ExitCode::usage, o.path, o.option, what + " is also written for " + option);
+      files.emplace_back(o.option, f);
+    }
+    const std::string::size_type slash = o.path.find_last_of('/');
+    const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : o.path.substr(0, slash);
+    struct stat st {};
+    if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+      throw Error(ExitCode::output, o.path, o.option, "the directory " + dir + " does not exist");
+  }
 }
 
 void write_json(const std::string& path, const nlohmann::ordered_json& doc) {

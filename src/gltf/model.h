@@ -117,9 +117,9 @@ inline std::string quoted_list(const std::vector<std::string>& names) {
 // ---- parse.cpp: reading a model -----------------------------------------------------------------
 
 // A .glb or .gltf held in `bytes` parsed, decoded and checked (see parse.cpp); read_model reads
-// the file first.
+// the file first. `files_read` (optional) receives the external files (buffers, images) read.
 Model parse_model(const std::string& bytes, const std::string& path, const std::string& base_dir, bool allow_files,
-                  std::vector<std::string>* decoded = nullptr);
+                  std::vector<std::string>* decoded = nullptr, std::vector<std::string>* files_read = nullptr);
 Model read_model(const std::string& path);
 
 // ---- decompress.cpp: compressed input (Draco, meshopt) ------------------------------------------

@@ -66,6 +66,21 @@ void check_structure(const Model& m, const std::string& file) {
   visit_from_roots(m, parent, [&](int n) { reached[size_t(n)] = true; });
   for (size_t i = 0; i < m.nodes.size(); ++i)
     if (!reached[i]) throw input_error(file, indexed("nodes", i), "is part of a cycle in the node hierarchy");
+  if (m.defaultScene >= int(m.scenes.size()))
+    throw input_error(file, "scene", "scene " + std::to_string(m.defaultScene) + " does not exist");
+  for (size_t i = 0; i < m.meshes.size(); ++i)
+    for (size_t p = 0; p < m.meshes[i].primitives.size(); ++p) {
+      const tinygltf::Primitive& prim = m.meshes[i].primitives[p];
+      const std::string where = primitive_field(int(i), int(p));
+      auto check_accessor = [&](int a, const std::string& field) {
+        if (a < 0 || size_t(a) >= m.accessors.size())
+          throw input_error(file, where + "." + field, "accessor " + std::to_string(a) + " does not exist");
+      };
+      for (const auto& [name, a] : prim.attributes) check_accessor(a, "attributes." + name);
+      if (prim.indices != -1) check_accessor(prim.indices, "indices");
+      for (size_t t = 0; t < prim.targets.size(); ++t)
+        for (const auto& [name, a] : prim.targets[t]) check_accessor(a, indexed("targets", t) + "." + name);
+    }
   for (size_t s = 0; s < m.scenes.size(); ++s)
     for (int n : m.scenes[s].nodes)
       if (n < 0 || size_t(n) >= m.nodes.size())
@@ -162,9 +177,19 @@ std::pair<size_t, size_t> check_glb(const std::string& b, const std::string& fil
 // (loading from memory) a URI that is not a data URI is an error.
 // `decoded` (optional) receives the names of the compression extensions decoded.
 Model parse_model(const std::string& bytes, const std::string& path, const std::string& base_dir, bool allow_files,
-                  std::vector<std::string>* decoded) {
+                  std::vector<std::string>* decoded, std::vector<std::string>* files_read) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(keep_encoded_image, nullptr);
+  if (allow_files && files_read) {
+    // tinygltf's own file system, each external file it reads recorded.
+    tinygltf::FsCallbacks fs{&tinygltf::FileExists, &tinygltf::ExpandFilePath, nullptr, &tinygltf::WriteWholeFile,
+                             files_read};
+    fs.ReadWholeFile = [](std::vector<unsigned char>* out, std::string* err, const std::string& p, void* user) {
+      static_cast<std::vector<std::string>*>(user)->push_back(p);
+      return tinygltf::ReadWholeFile(out, err, p, nullptr);
+    };
+    loader.SetFsCallbacks(fs);
+  }
   if (!allow_files) {
     tinygltf::FsCallbacks fs{};
     fs.FileExists = [](const std::string&, void*) { return false; };

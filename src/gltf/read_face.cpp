@@ -201,8 +201,11 @@ FaceScene load_model_face(std::shared_ptr<FaceScene::Document> doc, const std::s
 FaceScene load_face(const std::string& path, const FaceLoadOptions& options) {
   auto doc = std::make_shared<FaceScene::Document>();
   std::vector<std::string> decoded;
-  doc->model = parse_model(read_file(path), path, directory_of(path), true, &decoded);
-  return load_model_face(std::move(doc), path, options, decoded);
+  std::vector<std::string> files{path};
+  doc->model = parse_model(read_file(path), path, directory_of(path), true, &decoded, &files);
+  FaceScene face = load_model_face(std::move(doc), path, options, decoded);
+  face.files = std::move(files);
+  return face;
 }
 
 FaceScene load_face_from_memory(const std::string& bytes, const std::string& name, const FaceLoadOptions& options) {

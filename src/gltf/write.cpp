@@ -225,11 +225,10 @@ Model copy_with_room(const Model& m, size_t room) {
 }
 
 // Serialises a model (buffers merged, images embedded) to `path`: .glb with one BIN chunk, or
-// .gltf with a <stem>.bin beside it. Both written atomically (the .bin first).
+// .gltf with a <stem>.bin beside it. Both written atomically, as one step (write_files_atomic).
 void write_model(Model model, const std::string& path, const BufferTail& tail) {
+  const std::vector<std::string> files = output_files(path);  // checks the extension
   const std::string ext = lower_extension(path);
-  if (ext != ".glb" && ext != ".gltf")
-    throw Error(ExitCode::usage, path, "", "unknown output format '" + ext + "': the output must end in .glb or .gltf");
   // The tail is streamed into a .glb when nothing goes into buffer 0 after it (other buffers,
   // images to embed); otherwise it is appended first.
   const bool stream_tail = ext == ".glb" && model.buffers.size() == 1 &&
@@ -254,19 +253,28 @@ void write_model(Model model, const std::string& path, const BufferTail& tail) {
   if (!writer.WriteGltfSceneToStream(&model, out, true, false))
     throw Error(ExitCode::output, path, "", "cannot serialise the glTF model");
   json doc = json::parse(out.str());
-  const std::string file = path.substr(path.find_last_of('/') + 1);
-  const std::string bin_name = file.substr(0, file.size() - ext.size()) + ".bin";
   doc["buffers"][0]["byteLength"] = bin.size();
-  doc["buffers"][0]["uri"] = bin_name;
-  write_file_atomic(directory_of(path) + bin_name, [&](std::ostream& o) {
-    o.write(reinterpret_cast<const char*>(bin.data()), std::streamsize(bin.size()));
-  });
-  write_file_atomic(path, doc.dump(2) + "\n");
+  doc["buffers"][0]["uri"] = files[1].substr(files[1].find_last_of('/') + 1);
+  const std::string text = doc.dump(2) + "\n";
+  write_files_atomic({{files[1],
+                       [&](std::ostream& o) {
+                         o.write(reinterpret_cast<const char*>(bin.data()), std::streamsize(bin.size()));
+                       }},
+                      {path, [&](std::ostream& o) { o.write(text.data(), std::streamsize(text.size())); }}});
 }
 
 }  // namespace gltf
 
 using namespace gltf;
+
+std::vector<std::string> output_files(const std::string& path) {
+  const std::string ext = lower_extension(path);
+  if (ext != ".glb" && ext != ".gltf")
+    throw Error(ExitCode::usage, path, "", "unknown output format '" + ext + "': the output must end in .glb or .gltf");
+  if (ext == ".glb") return {path};
+  const std::string file = path.substr(path.find_last_of('/') + 1);
+  return {path, directory_of(path) + file.substr(0, file.size() - ext.size()) + ".bin"};
+}
 
 void write_unchanged(const FaceScene& face, const std::string& path) { write_model(face.document->model, path); }
 

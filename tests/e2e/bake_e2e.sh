@@ -17,7 +17,7 @@ if [ -x "$reparent" ]; then
   cmp -s "$tmp/one.glb" "$root/maskles/default.glb" && pass "one face: maskles/default.glb byte for byte" ||
     fail "one face: differs from maskles/default.glb"
 else
-  echo "skip the default.glb recipe: no $reparent (build the maskle-reparent target)"
+  fail "no $reparent for the default.glb recipe (build the maskle-reparent target)"
 fi
 
 # --- two pairs: the mask is the first face's, the weights the mean of both faces

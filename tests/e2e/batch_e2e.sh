@@ -74,6 +74,8 @@ grep -q "maskle batch: \[[0-9]/4\] broken: failed: .*no/such/face.glb" "$tmp/j1/
 if [ -d "$here/node_modules/gltf-validator" ]; then
   node "$here/validate.js" "$tmp/j1/out/neutral.glb" "$tmp/j1/out/copy.gltf" >"$tmp/val" 2>&1 &&
     pass "-j1: validator: 0 errors 0 warnings" || fail "-j1: validator: $(cat "$tmp/val")"
+else
+  fail "gltf-validator not installed in tests/e2e (npm install)"
 fi
 
 # --- -j2: the same bytes and the same summary (but timings, jobs and paths)
@@ -217,6 +219,8 @@ done
 if [ -d "$here/node_modules/gltf-validator" ]; then
   validate "$tmp/kill/out/neutral.glb" >"$tmp/val" 2>&1 && pass "SIGKILL: the finished output validates" ||
     fail "SIGKILL: validator: $(cat "$tmp/val")"
+else
+  fail "gltf-validator not installed in tests/e2e (npm install)"
 fi
 cp -p "$tmp/kill/out/neutral.glb" "$tmp/kill/neutral_before.glb"
 tmps=$(ls -A "$tmp/kill/out" | grep -c '\.tmp-')

@@ -83,6 +83,23 @@ expect 2 "markers swapped left/right" "swapped" -- "$bin" fit -i "$ex/face.glb" 
 expect 2 "maskle without skin" "skin" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" --maskle "$ex/face.glb" -o "$tmp/x.glb"
 expect 1 "output is the input" "output" -- "$bin" fit -i "$tmp/neutral.glb" -m "$ex/markers.json" -o "$tmp/neutral.glb"
 expect 4 "unwritable output directory" "no/such/dir" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" -o "$tmp/no/such/dir/x.glb"
+# Paths an output must not take, refused before any work: an input (a report over the face, a
+# .gltf's .bin over the input's buffer, a bake over its template), another output; and an output
+# format or directory that cannot be written.
+cp "$ex/face.glb" "$tmp/keep.glb"
+expect 1 "report path is the input" "--report" -- "$bin" fit -i "$tmp/keep.glb" -m "$ex/markers.json" -o "$tmp/x.glb" --report "$tmp/keep.glb"
+expect 1 "report path is the output" "also written for --output" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" -o "$tmp/x.glb" --report "$tmp/x.glb"
+expect 1 "markers report path is the input" "--report" -- "$bin" markers -i "$tmp/keep.glb" -o "$tmp/x.json" --report "$tmp/keep.glb"
+cmp -s "$tmp/keep.glb" "$ex/face.glb" && pass "refused reports left the input as it was" || fail "a refused run modified its input"
+cp "$tmp/car.bin" "$tmp/shared.bin"
+sed 's/"car\.bin"/"shared.bin"/' "$tmp/car.gltf" >"$tmp/in_shared.gltf"
+expect 1 "a .gltf output's .bin is the input's buffer" "the .gltf's buffer" -- "$bin" fit -i "$tmp/in_shared.gltf" -m "$car/markers.json" -o "$tmp/shared.gltf"
+cmp -s "$tmp/shared.bin" "$tmp/car.bin" && [ ! -e "$tmp/shared.gltf" ] && pass "the input's buffer was left as it was" || fail "the input's buffer was overwritten"
+cp "$root/maskles/default.glb" "$tmp/template.glb"
+expect 1 "bake output is its template" "one of the inputs" -- "$bin" bake --gold "$car/gold.glb" -m "$car/markers.json" --maskle "$tmp/template.glb" -o "$tmp/template.glb"
+cmp -s "$tmp/template.glb" "$root/maskles/default.glb" && pass "the template was left as it was" || fail "bake overwrote its template"
+expect 1 "output format checked before the fit" "must end in .glb or .gltf" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" -o "$tmp/x.obj"
+expect 4 "report directory checked before the fit" "does not exist" -- "$bin" fit -i "$ex/face.glb" -m "$ex/markers.json" -o "$tmp/x.glb" --report "$tmp/no/such/r.json"
 [ ! -e "$tmp/x.glb" ] && pass "no output after failures" || fail "a failed run left $tmp/x.glb"
 ls -a "$tmp" | grep -q '\.tmp-' && fail "a temporary file was left behind" || pass "no temporary files left"
 

@@ -313,6 +313,8 @@ if [ -d "$here/node_modules/gltf-validator" ]; then
   files=""
   for f in $outputs; do [ "${f%.bin}" = "$f" ] && files="$files $farm/out/$f"; done
   validate $files >"$tmp/val" 2>&1 && pass "A: validator: 0 errors 0 warnings on every output" || fail "A: validator: $(cat "$tmp/val")"
+else
+  fail "gltf-validator not installed in tests/e2e (npm install)"
 fi
 [ ! -e "$farm/out/broken.glb" ] && pass "A: no output for the broken entry" || fail "A: broken.glb exists"
 

@@ -53,10 +53,13 @@ def test_rig_arrays(neutral_rig):
 
 
 def test_weights_are_the_saved_skin(tmp_path, neutral_rig):
-    # The report's joints are the saved file's; the weights read back by compare score zero.
+    # The saved file is the CLI's rigged face, byte for byte, and scores as a fit of this face does
+    # against its gold (0.09 %, the 4-influence floor; a skin left on the root scores about 7 %).
     neutral_rig.save(tmp_path / "a.glb")
-    scores = maskle.compare(gold=tmp_path / "a.glb", result=tmp_path / "a.glb")
-    assert scores["case_mean"] == 0.0 and scores["n_vertices"] == neutral_rig.weights.shape[0]
+    cli("fit", "-q", "-i", NEUTRAL / "face.glb", "-m", NEUTRAL / "markers.json", "-o", tmp_path / "cli.glb")
+    assert (tmp_path / "a.glb").read_bytes() == (tmp_path / "cli.glb").read_bytes()
+    scores = maskle.compare(gold=NEUTRAL / "gold.glb", result=tmp_path / "a.glb")
+    assert 0.0 < scores["case_mean"] < 0.2 and scores["n_vertices"] == neutral_rig.weights.shape[0]
 
 
 def test_report_has_the_cli_keys(tmp_path, neutral_rig):
