@@ -93,6 +93,7 @@ fi
 expect 3 "face seen from behind refused" "no face found" -- "$bin" markers -i "$tmp/from_behind.glb" -o "$tmp/x.glb"
 grep -q "from_behind.glb" "$tmp/err" && pass "the refusal names the file" || fail "refusal: $(cat "$tmp/err")"
 expect 3 "sphere refused" "no face found" -- "$bin" markers -i "$tmp/sphere.glb" -o "$tmp/x.glb"
+expect 3 "two spheres refused with one line (no warning before it)" "no face found" -- "$bin" markers -i "$tmp/two_spheres.glb" -o "$tmp/x.glb"
 expect 3 "fit without -m on a sphere refused" "no face found" -- "$bin" fit -i "$tmp/sphere.glb" -o "$tmp/x.glb"
 
 # --- fit without -m: the markers it used in the report, scored against the gold rig

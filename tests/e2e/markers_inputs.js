@@ -73,3 +73,9 @@ const face = readGlb(src);
 fs.writeFileSync(path.join(out, 'rotated_cm.glb'), transformed(face, rotation(15, 10), 100, [12, -30, 7]));
 fs.writeFileSync(path.join(out, 'from_behind.glb'), transformed(face, rotation(180, 0), 1, [0, 0, 0]));
 fs.writeFileSync(path.join(out, 'sphere.glb'), sphere(0.1));
+// Two spheres, two meshes: the search warns which mesh it picked, and a refusal prints only its error.
+const two = readGlb(path.join(out, 'sphere.glb'));
+two.doc.meshes.push(JSON.parse(JSON.stringify(two.doc.meshes[0])));
+two.doc.nodes.push({mesh: 1, name: 'ball2', translation: [0.3, 0, 0]});
+two.doc.scenes[0].nodes.push(1);
+fs.writeFileSync(path.join(out, 'two_spheres.glb'), glb(two.doc, two.bin));
