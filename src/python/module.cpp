@@ -388,6 +388,10 @@ void save(Rig& rig, const py::object& path_in) {
   const FaceScene& face = *rig.face;
   if (same_file(face.path, path))
     throw Error(ExitCode::usage, path, "output", "the output path is the input; choose another file");
+  for (const std::string& out : output_files(path))  // a .gltf's .bin too, against the face's own buffers
+    for (const std::string& in : face.files)
+      if (same_file(in, out))
+        throw Error(ExitCode::usage, path, "output", "'" + out + "' is one of the inputs; choose another file");
   std::vector<StageReport> stages;
   RigWriteReport written;
   {

@@ -250,6 +250,17 @@ def test_output_error(neutral_rig, tmp_path):
     assert "\n" not in str(e.value)
     with pytest.raises(maskle.InputError):
         neutral_rig.save(NEUTRAL / "face.glb")
+    # A .gltf face whose buffer a .gltf output's .bin would overwrite: refused, the buffer kept.
+    neutral_rig.save(tmp_path / "in.gltf")
+    (tmp_path / "in.bin").rename(tmp_path / "shared.bin")
+    text = (tmp_path / "in.gltf").read_text()
+    (tmp_path / "in.gltf").write_text(text.replace('"in.bin"', '"shared.bin"'))
+    rig = maskle.fit(tmp_path / "in.gltf", markers=NEUTRAL / "markers.json")
+    before = (tmp_path / "shared.bin").read_bytes()
+    with pytest.raises(maskle.InputError) as e:
+        rig.save(tmp_path / "shared.gltf")
+    assert "shared.bin" in str(e.value) and not (tmp_path / "shared.gltf").exists()
+    assert (tmp_path / "shared.bin").read_bytes() == before
 
 
 def test_maskle_carried_smoothing_and_its_override(tmp_path):
