@@ -1,6 +1,8 @@
 #include "maskle/file_util.h"
 
 #include <algorithm>
+#include <filesystem>
+#include <system_error>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -188,8 +190,14 @@ bool same_file(const std::string& a, const std::string& b) {
   if (a == b) return true;
   struct stat sa {
   }, sb{};
-  if (stat(a.c_str(), &sa) != 0 || stat(b.c_str(), &sb) != 0) return false;
-  return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  const bool ea = stat(a.c_str(), &sa) == 0, eb = stat(b.c_str(), &sb) == 0;
+  if (ea && eb) return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  if (ea || eb) return false;  // one exists, the other does not
+  // Neither exists yet (two outputs): the same path however it is spelled (./x, dir/../x, absolute).
+  std::error_code ea_, eb_;
+  const std::filesystem::path pa = std::filesystem::weakly_canonical(std::filesystem::absolute(a, ea_), ea_);
+  const std::filesystem::path pb = std::filesystem::weakly_canonical(std::filesystem::absolute(b, eb_), eb_);
+  return !ea_ && !eb_ && pa == pb;
 }
 
 }  // namespace maskle

@@ -78,6 +78,17 @@ TEST(FileUtil, FilesWrittenAsOneStep) {
   EXPECT_EQ(maskle::read_file(dir + "/a.bin") + maskle::read_file(dir + "/a.gltf"), "new binnew gltf");
 }
 
+// Two outputs that do not exist yet are the same file however spelled; an existing file and one
+// that does not exist are not.
+TEST(FileUtil, SameFileHoweverSpelled) {
+  const std::string dir = fresh_dir("file_util_same");
+  EXPECT_TRUE(maskle::same_file(dir + "/x.glb", dir + "/./sub/../x.glb")) << "neither exists";
+  EXPECT_FALSE(maskle::same_file(dir + "/x.glb", dir + "/y.glb"));
+  maskle::write_file_atomic(dir + "/x.glb", std::string("x"));
+  EXPECT_TRUE(maskle::same_file(dir + "/x.glb", dir + "/./x.glb")) << "both spell the existing file";
+  EXPECT_FALSE(maskle::same_file(dir + "/x.glb", dir + "/z.glb")) << "one exists, the other does not";
+}
+
 TEST(FileUtil, WriteIntoAMissingDirectoryIsAnOutputError) {
   const std::string dir = fresh_dir("file_util_missing");
   try {

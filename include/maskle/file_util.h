@@ -26,7 +26,8 @@ void write_file_atomic(const std::string& path, const std::function<void(std::os
 // previous file as it was; a target that is a directory is refused before anything is written.
 void write_files_atomic(const std::vector<std::pair<std::string, std::function<void(std::ostream&)>>>& files);
 
-// True when both paths name the same existing file (or the same path).
+// True when both paths name the same existing file, or neither exists and they name the same path
+// however spelled ("./x", "d/../x", absolute).
 bool same_file(const std::string& a, const std::string& b);
 
 }  // namespace maskle

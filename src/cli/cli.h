@@ -55,7 +55,9 @@ struct OutputPath {
 // Refuses, before any work, with Error(usage) (exit 1): a glTF output that does not end in .glb or
 // .gltf, an output that is one of `inputs` (a .gltf's .bin included), two outputs that are the
 // same file; and with Error(output) (exit 4) an output whose directory does not exist.
-void check_outputs(const std::vector<std::string>& inputs, const std::vector<OutputPath>& outputs);
+// `made_dirs`: directories the command creates before it writes into them (fit --preview DIR).
+void check_outputs(const std::vector<std::string>& inputs, const std::vector<OutputPath>& outputs,
+                   const std::vector<std::string>& made_dirs = {});
 
 // Writes JSON to a file atomically (Error(output) on failure).
 void write_json(const std::string& path, const nlohmann::ordered_json& doc);

@@ -59,7 +59,7 @@ int run_fit(const FitArgs& a) {
   if (same_file(a.input, a.output))
     throw Error(ExitCode::usage, a.output, "--output", "the output path is the input; choose another file");
   const std::vector<OutputPath> outputs = {{"--output", a.output, true}, {"--report", a.report}};
-  check_outputs({a.input, a.markers, a.maskle.empty() ? default_maskle_path() : a.maskle}, outputs);
+  check_outputs({a.input, a.markers, a.maskle.empty() ? default_maskle_path() : a.maskle}, outputs, {a.preview});
   RigWriteOptions write_options;
   write_options.parent_joint = a.parent_joint;
   for (const std::string& b : a.bind) {
@@ -90,7 +90,7 @@ int run_fit(const FitArgs& a) {
   {
     StageTimer st(stages, progress, "load");
     face = load_face(a.input, FaceLoadOptions{a.mesh, a.node});
-    check_outputs(face.files, outputs);  // and the face's external buffers and images
+    check_outputs(face.files, outputs, {a.preview});  // and the face's external buffers and images
     if (!a.markers.empty()) markers = load_markers(a.markers, uint32_t(face.mesh.positions.size()));
     maskle = load_maskle(maskle_path);
     replace_existing_joints(face, maskle.joint_names,

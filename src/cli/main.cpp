@@ -1,6 +1,9 @@
 // maskle: the command line. A thin layer over the core library: parse flags into options, call the
 // library, print, and map failures to the documented exit codes (docs/cli.md).
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
+#include <system_error>
 #include <iostream>
 
 #include <sys/stat.h>
@@ -72,7 +75,8 @@ std::string number_text(double value) {
   return buf;
 }
 
-void check_outputs(const std::vector<std::string>& inputs, const std::vector<OutputPath>& outputs) {
+void check_outputs(const std::vector<std::string>& inputs, const std::vector<OutputPath>& outputs,
+                   const std::vector<std::string>& made_dirs) {
   std::vector<std::pair<std::string, std::string>> files;  // (option, file), every file written
   for (const OutputPath& o : outputs) {
     if (o.path.empty()) continue;
@@ -93,7 +97,15 @@ void check_outputs(const std::vector<std::string>& inputs, const std::vector<Out
     const std::string::size_type slash = o.path.find_last_of('/');
     const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : o.path.substr(0, slash);
     struct stat st {};
-    if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+    const bool made = std::any_of(made_dirs.begin(), made_dirs.end(), [&](const std::string& m) {
+      if (m.empty()) return false;
+      std::error_code e1, e2;
+      const std::filesystem::path d = std::filesystem::weakly_canonical(std::filesystem::absolute(dir, e1), e1);
+      const std::filesystem::path r = std::filesystem::weakly_canonical(std::filesystem::absolute(m, e2), e2);
+      const auto mismatch = std::mismatch(r.begin(), r.end(), d.begin(), d.end());
+      return !e1 && !e2 && mismatch.first == r.end();  // dir is m or inside it
+    });
+    if (!made && (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)))
       throw Error(ExitCode::output, o.path, o.option, "the directory " + dir + " does not exist");
   }
 }
