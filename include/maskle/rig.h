@@ -32,6 +32,7 @@ struct SkinnedMesh {
   std::vector<int> joint_parents;          // #J, -1 where the parent is not a joint
   std::vector<glm::vec3> joint_positions;  // #J world space, from the joint nodes
   std::vector<float> weights;              // #V x #J, as stored (not renormalised)
+  std::vector<std::string> files;          // load_skinned: the file and the external buffers and images read
 };
 
 // The rig as a skinned mesh with dense weights (#V x #J, each vertex's four influences summed into

@@ -52,6 +52,9 @@ int run_bake(const BakeArgs& a) {
     f.face = fit_mesh(f.gold, f.file, "bake from several faces");
     more.push_back(std::move(f));
   }
+  std::vector<std::string> read = gold.files;  // and the golds' external buffers and images
+  for (const BakeFace& f : more) read.insert(read.end(), f.gold.files.begin(), f.gold.files.end());
+  check_outputs(read, {{"--output", a.output, true}});
   Maskle m;
   if (a.maskle.empty()) {
     BakeOptions o;

@@ -40,6 +40,9 @@ int run_preview(const PreviewArgs& a) {
       throw Error(ExitCode::usage, a.gold_weights, "--gold-weights", "needs --gold");
     }
     result = load_skinned(a.input, a.gold.empty() ? 0u : uint32_t(gold.mesh.positions.size()));
+    std::vector<std::string> read = result.files;  // and the inputs' external buffers and images
+    read.insert(read.end(), gold.files.begin(), gold.files.end());
+    check_outputs(read, {{"--output", a.output}});
     st.count("vertices", double(result.mesh.positions.size()));
     st.count("triangles", double(result.mesh.triangles.size()));
   }

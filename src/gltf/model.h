@@ -120,7 +120,7 @@ inline std::string quoted_list(const std::vector<std::string>& names) {
 // the file first. `files_read` (optional) receives the external files (buffers, images) read.
 Model parse_model(const std::string& bytes, const std::string& path, const std::string& base_dir, bool allow_files,
                   std::vector<std::string>* decoded = nullptr, std::vector<std::string>* files_read = nullptr);
-Model read_model(const std::string& path);
+Model read_model(const std::string& path, std::vector<std::string>* files_read = nullptr);
 
 // ---- decompress.cpp: compressed input (Draco, meshopt) ------------------------------------------
 

@@ -243,7 +243,9 @@ Model parse_model(const std::string& bytes, const std::string& path, const std::
   return model;
 }
 
-Model read_model(const std::string& path) { return parse_model(read_file(path), path, directory_of(path), true); }
+Model read_model(const std::string& path, std::vector<std::string>* files_read) {
+  return parse_model(read_file(path), path, directory_of(path), true, nullptr, files_read);
+}
 
 }  // namespace gltf
 }  // namespace maskle

@@ -128,7 +128,8 @@ void pose_skinned_face(const Model& m, int node, const std::vector<glm::dmat4>& 
 using namespace gltf;
 
 SkinnedMesh load_skinned(const std::string& path, uint32_t vertex_count) {
-  const Model m = read_model(path);
+  std::vector<std::string> files{path};
+  const Model m = read_model(path, &files);
   std::string seen;
   for (size_t i = 0; i < m.nodes.size(); ++i) {
     const tinygltf::Node& n = m.nodes[i];
@@ -141,6 +142,7 @@ SkinnedMesh load_skinned(const std::string& path, uint32_t vertex_count) {
     const std::vector<glm::dmat4> world = world_matrices(m);
     SkinnedNode s = read_skinned_node(m, int(i), world, path);
     SkinnedMesh out;
+    out.files = files;
     out.mesh = std::move(s.geometry.mesh);
     out.weights = std::move(s.weights);
     read_joints(m, n.skin, out.joint_names, out.joint_parents);

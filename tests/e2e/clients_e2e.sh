@@ -73,6 +73,11 @@ rc=$?
 "$bin" preview -i "$tmp/mh_neutral.glb" -o "$tmp/mh_neutral.glb" -q 2>"$tmp/err"
 rc=$?
 [ "$rc" = 1 ] && pass "preview: output is the input is exit 1" || fail "preview output = input: exit $rc: $(cat "$tmp/err")"
+"$bin" fit -q -i "$ex/face.glb" -m "$ex/markers.json" -o "$tmp/pv_in.gltf" && cp "$tmp/pv_in.bin" "$tmp/pv_keep.bin"
+"$bin" preview -i "$tmp/pv_in.gltf" -o "$tmp/pv_in.bin" -q 2>"$tmp/err"
+rc=$?
+[ "$rc" = 1 ] && cmp -s "$tmp/pv_in.bin" "$tmp/pv_keep.bin" && pass "preview: output over the input's .bin is exit 1, the buffer kept" ||
+  fail "preview output = the input's buffer: exit $rc: $(cat "$tmp/err")"
 
 # Blender: its glTF importer on both outputs (bones, groups, rest pose, the jaw opens the mouth,
 # the brows move the brows only). Installed by tools/install-deps.sh; a missing Blender fails.
