@@ -120,6 +120,10 @@ RigWriteReport write_rigged_face(const FaceScene& face, const FaceRig& rig, cons
 // it. Error(usage) for a path that does not end in .glb or .gltf (any case), so that a command can
 // refuse it before any work.
 std::vector<std::string> output_files(const std::string& path);
+// Refuses with Error(usage, path, field) an output that is one of `inputs` or, for a glTF output
+// (`gltf`), whose .bin is (and, by output_files, a glTF output that is not .glb or .gltf).
+void refuse_output_over_inputs(const std::string& path, bool gltf, const std::vector<std::string>& inputs,
+                               const std::string& field);
 
 // Writes the input unchanged through the same writer (the I/O floor of the benchmarks).
 void write_unchanged(const FaceScene& face, const std::string& path);

@@ -89,20 +89,11 @@ void run_one(BatchItem& item, const Maskle* maskle, const FitOptions& fit_option
   const BatchEntry& e = item.entry;
   try {
     if (item.status != BatchStatus::skipped) {
-      // Before any work: the output's format (output_files refuses what is not .glb or .gltf), and
-      // the files it writes (a .gltf's .bin too) against the inputs, the face's own buffers included.
-      const std::vector<std::string> written = output_files(e.output);
-      auto refuse_inputs = [&](const std::vector<std::string>& inputs) {
-        for (const std::string& out : written)
-          for (const std::string& in : inputs)
-            if (!in.empty() && same_file(in, out))
-              throw Error(ExitCode::usage, e.output, "output",
-                          out == e.output ? "the output path is one of the inputs"
-                                          : "'" + out + "' (the .gltf's buffer) is one of the inputs");
-      };
-      refuse_inputs({e.face, e.markers, e.maskle, e.gold});
+      // Before any work: the output's format, and the files it writes (a .gltf's .bin too) against
+      // the inputs, the face's own buffers included.
+      refuse_output_over_inputs(e.output, true, {e.face, e.markers, e.maskle, e.gold}, "output");
       FaceScene face = load_face(e.face);
-      refuse_inputs(face.files);
+      refuse_output_over_inputs(e.output, true, face.files, "output");
       replace_existing_joints(face, maskle->joint_names);
       item.vertices = unsigned(face.mesh.positions.size());
       item.warnings = face.warnings;

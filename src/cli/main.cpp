@@ -80,15 +80,10 @@ void check_outputs(const std::vector<std::string>& inputs, const std::vector<Out
   std::vector<std::pair<std::string, std::string>> files;  // (option, file), every file written
   for (const OutputPath& o : outputs) {
     if (o.path.empty()) continue;
-    for (const std::string& in : inputs)  // first: the plainest reason
-      if (!in.empty() && same_file(in, o.path))
-        throw Error(ExitCode::usage, o.path, o.option, "the output path is one of the inputs; choose another file");
+    refuse_output_over_inputs(o.path, o.gltf, inputs, o.option);
     const std::vector<std::string> written = o.gltf ? output_files(o.path) : std::vector<std::string>{o.path};
     for (const std::string& f : written) {
       const std::string what = f == o.path ? std::string("the output path") : "'" + f + "' (the .gltf's buffer)";
-      for (const std::string& in : inputs)
-        if (!in.empty() && same_file(in, f))
-          throw Error(ExitCode::usage, o.path, o.option, what + " is one of the inputs; choose another file");
       for (const auto& [option, other] : files)
         if (same_file(other, f))
           throw Error(ExitCode::usage, o.path, o.option, what + " is also written for " + option);

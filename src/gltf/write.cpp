@@ -276,6 +276,19 @@ std::vector<std::string> output_files(const std::string& path) {
   return {path, directory_of(path) + file.substr(0, file.size() - ext.size()) + ".bin"};
 }
 
+void refuse_output_over_inputs(const std::string& path, bool gltf, const std::vector<std::string>& inputs,
+                               const std::string& field) {
+  auto refuse = [&](const std::string& file, const std::string& what) {
+    for (const std::string& in : inputs)
+      if (!in.empty() && same_file(in, file))
+        throw Error(ExitCode::usage, path, field, what + " is one of the inputs; choose another file");
+  };
+  refuse(path, "the output path");  // first: the plainest reason, before the format
+  if (!gltf) return;
+  const std::vector<std::string> files = output_files(path);
+  for (size_t i = 1; i < files.size(); ++i) refuse(files[i], "'" + files[i] + "' (the .gltf's buffer)");
+}
+
 void write_unchanged(const FaceScene& face, const std::string& path) { write_model(face.document->model, path); }
 
 }  // namespace maskle

@@ -386,12 +386,8 @@ void save(Rig& rig, const py::object& path_in) {
                 "a rig from fit_arrays has no glTF document to write into; fit the file with maskle.fit to save");
   py::gil_scoped_release release;
   const FaceScene& face = *rig.face;
-  if (same_file(face.path, path))
-    throw Error(ExitCode::usage, path, "output", "the output path is the input; choose another file");
-  for (const std::string& out : output_files(path))  // a .gltf's .bin too, against the face's own buffers
-    for (const std::string& in : face.files)
-      if (same_file(in, out))
-        throw Error(ExitCode::usage, path, "output", "'" + out + "' is one of the inputs; choose another file");
+  // The face's file and its external buffers and images; a .gltf output's .bin too.
+  refuse_output_over_inputs(path, true, face.files, "output");
   std::vector<StageReport> stages;
   RigWriteReport written;
   {
