@@ -42,6 +42,7 @@ FitOptions with_maskle_settings(FitOptions options, const Maskle& maskle) {
   // Maskle's weights, which the carried settings are chosen for.
   if (options.method != Method::maskle || options.transfer != TransferKind::rays) return options;
   if (maskle.fit.smooth) options.smooth.iterations = *maskle.fit.smooth;
+  if (maskle.fit.one_to_one) options.registration.one_to_one = *maskle.fit.one_to_one;
   return options;
 }
 

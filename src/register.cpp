@@ -130,6 +130,9 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
   // point), or none. Each vertex on its own: in parallel, the same result on any thread count.
   std::vector<glm::vec3> target(n);
   std::vector<uint8_t> has_target(n);
+  std::vector<int> pick_of(n, -1);  // feature-aware rounds: the face sample picked, and its cost
+  std::vector<float> cost_of(n, 0.0f);
+  std::vector<int> owner;
   auto match = [&](int round) {
     const std::vector<glm::vec3> normals = vertex_normals(x, maskle.triangles);
     const bool feature = points && round <= options.feature_rounds;
@@ -138,6 +141,7 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
       std::vector<uint32_t> near;
       for (int i = r.begin(); i != r.end(); ++i) {
         has_target[i] = 0;
+        pick_of[i] = -1;
         if (feature) {
           points->nearest(x[i], options.neighbours, near);
           float best = std::numeric_limits<float>::infinity();
@@ -154,6 +158,8 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
           }
           if (pick < 0) continue;
           target[i] = samples.positions[pick];
+          pick_of[i] = pick;
+          cost_of[i] = best;
         } else if (closest) {
           ClosestPoint cp = face_tree->closest(x[i]);
           if (cp.distance > max_dist) continue;
@@ -165,6 +171,20 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
         has_target[i] = 1;
       }
     });
+    if (feature && options.one_to_one) {
+      // In mask order, so the owner of a face vertex does not depend on the thread count.
+      owner.assign(samples.positions.size(), -1);
+      for (int i = 0; i < n; ++i) {
+        const int q = pick_of[i];
+        if (q >= 0 && (owner[q] < 0 || cost_of[i] < cost_of[owner[q]])) owner[q] = i;
+      }
+      for (int i = 0; i < n; ++i) {
+        const int q = pick_of[i];
+        if (q < 0 || owner[q] == i) continue;
+        const glm::vec3 nq = samples.normals[q];
+        target[i] = x[i] - glm::dot(x[i] - samples.positions[q], nq) * nq;
+      }
+    }
     uint32_t matched = 0;
     double distance = 0.0;
     for (int i = 0; i < n; ++i)

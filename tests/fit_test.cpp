@@ -172,6 +172,10 @@ TEST(Fit, MaskleSettingsOverTheMethodsDefaults) {
   envelope.transfer = TransferKind::envelope;
   EXPECT_EQ(with_maskle_settings(envelope, m).smooth.iterations, envelope.smooth.iterations)
       << "the envelope baseline keeps its own";
+  EXPECT_TRUE(with_maskle_settings(fit_options_for(Method::maskle), m).registration.one_to_one)
+      << "no one_to_one setting: the default (on)";
+  m.fit.one_to_one = false;
+  EXPECT_FALSE(with_maskle_settings(fit_options_for(Method::maskle), m).registration.one_to_one);
   FitOptions o = fit_options_for(Method::maskle);
   o.transfer_options.max_distance = 0.5f;
   EXPECT_EQ(with_maskle_settings(o, m).transfer_options.max_distance, 0.5f) << "other settings untouched";

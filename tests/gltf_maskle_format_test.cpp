@@ -161,6 +161,19 @@ TEST(GltfIo, MaskleFitSettings) {
   write_file_atomic(tmp_path("mask_fit_bad.gltf"), broken.dump());
   Error e = error_of([&] { load_maskle(tmp_path("mask_fit_bad.gltf")); }, "unknown setting");
   EXPECT_EQ(e.field(), "extras.maskle.fit.iterations") << e.what();
+  for (const json& bad : {json(1), json("false"), json::array({true})}) {
+    broken = doc;
+    broken["nodes"][0]["extras"]["maskle"]["fit"]["one_to_one"] = bad;
+    write_file_atomic(tmp_path("mask_fit_bad.gltf"), broken.dump());
+    e = error_of([&] { load_maskle(tmp_path("mask_fit_bad.gltf")); }, "one_to_one " + bad.dump());
+    EXPECT_EQ(e.field(), "extras.maskle.fit.one_to_one") << e.what();
+  }
+  m.fit.one_to_one = false;
+  write_maskle(m, tmp_path("mask_fit.gltf"));
+  EXPECT_EQ(json::parse(read_file(tmp_path("mask_fit.gltf")))["nodes"][0]["extras"]["maskle"]["fit"],
+            json({{"smooth", 15}, {"one_to_one", false}}));
+  ASSERT_TRUE(load_maskle(tmp_path("mask_fit.gltf")).fit.one_to_one.has_value());
+  EXPECT_FALSE(*load_maskle(tmp_path("mask_fit.gltf")).fit.one_to_one);
   broken = doc;
   broken["nodes"][0]["extras"]["maskle"]["fit"] = json::array({15});
   write_file_atomic(tmp_path("mask_fit_bad.gltf"), broken.dump());

@@ -118,3 +118,61 @@ TEST(Register, SettleMarkersKeepsPreciseMarkersAndMovesFarOnes) {
   EXPECT_NE(settle_markers(cap.positions, m, off, face, nullptr, 1.0f, o, hint, &moved)[0], off[0])
       << "tolerance 0 moves any marker the registration moved at all";
 }
+
+// A mask denser than the face: with one mask vertex per face vertex (the default) the mask stays
+// spread over the surface; without, mask vertices collapse in clusters onto the face's vertices.
+TEST(Register, OneToOneKeepsADenseMaskFromClusteringOnACoarseFace) {
+  TriMesh face = test::icosphere(2, 1.0f);  // 162 vertices
+  TriMesh big = test::icosphere(4, 1.02f);  // 2562 vertices, 16 x as dense
+  TriMesh cap;
+  std::vector<int> id(big.positions.size(), -1);
+  for (size_t i = 0; i < big.positions.size(); ++i)
+    if (big.positions[i].z > 0.6f) {
+      id[i] = int(cap.positions.size());
+      cap.positions.push_back(big.positions[i]);
+    }
+  for (const glm::uvec3& t : big.triangles)
+    if (id[t.x] >= 0 && id[t.y] >= 0 && id[t.z] >= 0)
+      cap.triangles.push_back({uint32_t(id[t.x]), uint32_t(id[t.y]), uint32_t(id[t.z])});
+  MarkerIndices lm;
+  MarkerPoints markers;
+  for (int k = 0; k < marker_count; ++k) {
+    lm[k] = uint32_t(k * 11);
+    markers[k] = cap.positions[lm[k]] / 1.02f;
+  }
+  Maskle m = test::maskle_from_mesh(
+      cap, {}, [](const glm::vec3&, uint32_t) { return 0.0f; }, lm);
+  m.faces.clear();
+  for (const glm::uvec3& t : cap.triangles) m.faces.push_back({t.x, t.y, t.z});
+  // Mask vertices within 0.01 of a face vertex: at most one per face vertex when spread out.
+  auto clustered = [&](const std::vector<glm::vec3>& x) {
+    uint32_t count = 0;
+    for (const glm::vec3& q : face.positions) {
+      uint32_t near = 0;
+      for (const glm::vec3& p : x) near += glm::length(p - q) < 0.01f;
+      count += near > 1 ? near - 1 : 0;
+    }
+    return count;
+  };
+  TriangleTree tree(face.positions, face.triangles);
+  auto mean_distance = [&](const std::vector<glm::vec3>& p) {
+    double sum = 0.0;
+    for (const glm::vec3& q : p) sum += tree.closest(q).distance;
+    return sum / double(p.size());
+  };
+  RegisterOptions o;
+  o.max_distance = 0.5f;
+  o.one_to_one = false;
+  std::vector<glm::vec3> snapped = cap.positions;
+  register_maskle(snapped, m, markers, face, nullptr, 1.0f, o);
+  o.one_to_one = true;
+  std::vector<glm::vec3> spread = cap.positions;
+  register_maskle(spread, m, markers, face, nullptr, 1.0f, o);
+  EXPECT_EQ(clustered(cap.positions), 0u) << "the start has no clusters";
+  EXPECT_GT(clustered(snapped), 20u) << "without the rule, vertices pile up on face vertices";
+  EXPECT_LT(clustered(spread), clustered(snapped) / 4) << "with it, they spread";
+  // Off their vertex, the others lie on its tangent plane: above the coarse facets by at most the
+  // sagitta, nearer than the start.
+  // (Measured: 0.031 at the start, 0.017 registered.)
+  EXPECT_LT(mean_distance(spread), 0.6 * mean_distance(cap.positions)) << "and draw near the face";
+}

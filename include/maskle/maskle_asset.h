@@ -26,7 +26,8 @@ struct JointAnchor {
 // The fit settings a Maskle is meant to be used with (extras.maskle.fit). Each one unset means the
 // method's default; a setting given on the command line (or to the library) overrides them.
 struct MaskleFitSettings {
-  std::optional<int> smooth;  // weight smoothing iterations (SmoothOptions::iterations), 0..1000
+  std::optional<int> smooth;        // weight smoothing iterations (SmoothOptions::iterations), 0..1000
+  std::optional<bool> one_to_one;   // RegisterOptions::one_to_one
 };
 
 struct Maskle {

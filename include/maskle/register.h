@@ -37,6 +37,12 @@ struct RegisterOptions {
   // point. Fewer rounds help re-meshed coarse faces and hurt MakeHuman-topology ones (measured in
   // docs/algorithms/register.md), so the default keeps matching in every round.
   int feature_rounds = 30;
+  // One mask vertex per face vertex: when several mask vertices pick the same face vertex in a
+  // feature-aware round, the one it matches best (lowest cost; the lowest index at a tie) keeps it
+  // as its target, and the others are pulled only along that vertex's normal, onto its tangent
+  // plane (free to slide). Otherwise a face coarser than the mask, or a chin longer than the
+  // mask's, draws clusters of mask vertices onto single face vertices (docs/algorithms/register.md).
+  bool one_to_one = true;
 };
 
 // Markers as a hint: how far a marker may be from where the face's features put its landmark.

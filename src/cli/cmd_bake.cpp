@@ -18,7 +18,8 @@ struct BakeArgs {
   std::vector<std::string> golds, markers;  // paired by order
   std::string maskle, output, name = BakeOptions{}.name, method = "maskle";
   int margin = BakeOptions{}.margin_rings;
-  int fit_smooth = -1;  // -1: the Maskle carries no smoothing setting
+  int fit_smooth = -1;         // -1: the Maskle carries no smoothing setting
+  std::string fit_one_to_one;  // "on" / "off"; empty: the Maskle carries none
   bool verbose = false;
 };
 
@@ -69,6 +70,7 @@ int run_bake(const BakeArgs& a) {
   }
   m = bake_average(m, more, fit_options);
   if (a.fit_smooth >= 0) m.fit.smooth = a.fit_smooth;
+  if (!a.fit_one_to_one.empty()) m.fit.one_to_one = a.fit_one_to_one == "on";
   write_maskle(m, a.output);
   if (a.verbose)
     std::fprintf(stderr, "bake: %zu face%s, %u vertices, %zu faces, %u joints, %zu tongue vertices -> %s\n",
@@ -105,6 +107,10 @@ Command add_bake(CLI::App& root) {
                 "Weight smoothing iterations the Maskle asks its fits for (stored in extras.maskle.fit; "
                 "a fit's --smooth overrides it)")
       ->check(CLI::Range(0, 1000));
+  c->add_option("--fit-one-to-one", args->fit_one_to_one,
+                "Registration's one-mask-vertex-per-face-vertex rule the Maskle asks its fits for (stored in "
+                "extras.maskle.fit; a fit's --reg-one-to-one overrides it)")
+      ->check(CLI::IsMember({"on", "off"}));
   c->add_option("-o,--output", args->output, "Baked Maskle (.glb/.gltf)")->required();
   c->add_flag("-v,--verbose", args->verbose, "Print what was baked");
   return {c, [args]() { return run_bake(*args); }};

@@ -23,6 +23,7 @@ struct FitArgs {
   int reg_iterations = -1;
   float reg_stiffness = -1.0f, reg_decay = -1.0f, reg_normal = -2.0f, reg_feature = -1.0f;
   int reg_feature_rounds = -1;
+  std::string reg_one_to_one;  // "on" / "off"; empty: the default, or the Maskle's own setting
   bool force = false;
   bool verbose = false;
   bool quiet = false;
@@ -99,7 +100,9 @@ int run_fit(const FitArgs& a) {
     count_loaded(st, face, maskle);
   }
   options = with_maskle_settings(options, maskle);
-  if (a.smooth >= 0) options.smooth.iterations = a.smooth;  // the command line overrides the Maskle's settings
+  // The command line overrides the Maskle's settings.
+  if (a.smooth >= 0) options.smooth.iterations = a.smooth;
+  if (!a.reg_one_to_one.empty()) options.registration.one_to_one = a.reg_one_to_one == "on";
   MarkerSearch search;
   std::string search_template_path = maskle_path;
   std::string choice_warning;
@@ -251,6 +254,11 @@ Command add_fit(CLI::App& root) {
        "--reg-feature-rounds", args->reg_feature_rounds,
        "Registration: rounds using feature-aware matching before closest point" + dflt(d.registration.feature_rounds))
       ->check(CLI::Range(0, 1000))
+      ->group("Algorithm");
+  c->add_option("--reg-one-to-one", args->reg_one_to_one,
+                std::string("Registration: one mask vertex per face vertex in feature-aware matching (default ") +
+                    (d.registration.one_to_one ? "on" : "off") + ", or the Maskle's own setting if it carries one)")
+      ->check(CLI::IsMember({"on", "off"}))
       ->group("Algorithm");
   c->add_option("-j,--threads", args->threads, "Worker threads (default: all cores); results do not depend on it")
       ->check(CLI::Range(0, 4096))

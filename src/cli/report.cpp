@@ -108,6 +108,7 @@ nlohmann::ordered_json settings_json(const std::string& method, const std::strin
   s["interpolation"] = o.transfer_options.interpolation == Interpolation::shepard ? "shepard" : "barycentric";
   s["shrink"] = {{"a", o.shrink.a}, {"b", o.shrink.b}, {"max_iterations", o.shrink.max_iterations}};
   s["registration_iterations"] = o.registration.iterations;
+  s["registration_one_to_one"] = o.registration.one_to_one;
   s["smoothing"] = {{"iterations", o.smooth.iterations}, {"strength", o.smooth.strength}};
   s["face_check"] = o.placement.face_check.enabled;  // false: --force
   s["threads"] = threads;

@@ -102,13 +102,19 @@ Maskle maskle_of_model(const Model& m, const std::string& path) {
     const json& fit = x["fit"];
     if (!fit.is_object()) throw input_error(path, "extras.maskle.fit", "must be an object");
     for (auto it = fit.begin(); it != fit.end(); ++it)
-      if (it.key() != "smooth")
-        throw input_error(path, "extras.maskle.fit." + it.key(), "is not a fit setting a Maskle can carry (smooth)");
+      if (it.key() != "smooth" && it.key() != "one_to_one")
+        throw input_error(path, "extras.maskle.fit." + it.key(),
+                          "is not a fit setting a Maskle can carry (smooth, one_to_one)");
     if (fit.contains("smooth")) {
       const json& v = fit["smooth"];
       if (!v.is_number_integer() || v.get<int64_t>() < 0 || v.get<int64_t>() > 1000)
         throw input_error(path, "extras.maskle.fit.smooth", "must be an integer 0..1000");
       mk.fit.smooth = v.get<int>();
+    }
+    if (fit.contains("one_to_one")) {
+      const json& v = fit["one_to_one"];
+      if (!v.is_boolean()) throw input_error(path, "extras.maskle.fit.one_to_one", "must be true or false");
+      mk.fit.one_to_one = v.get<bool>();
     }
   }
   validate_maskle(mk, path);
@@ -179,6 +185,7 @@ void write_maskle(const Maskle& mk, const std::string& path) {
                                        {"offset", {a.offset.x, a.offset.y, a.offset.z}}};
   }
   if (mk.fit.smooth) x["fit"]["smooth"] = *mk.fit.smooth;
+  if (mk.fit.one_to_one) x["fit"]["one_to_one"] = *mk.fit.one_to_one;
   tinygltf::Node mask_node;
   mask_node.name = mk.name;
   mask_node.mesh = 0;
