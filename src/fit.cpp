@@ -42,6 +42,7 @@ FitOptions with_maskle_settings(FitOptions options, const Maskle& maskle) {
   // Maskle's weights, which the carried settings are chosen for.
   if (options.method != Method::maskle || options.transfer != TransferKind::rays) return options;
   if (maskle.fit.smooth) options.smooth.iterations = *maskle.fit.smooth;
+  if (maskle.fit.smooth_radius) options.smooth.radius = float(*maskle.fit.smooth_radius);
   if (maskle.fit.one_to_one) options.registration.one_to_one = *maskle.fit.one_to_one;
   return options;
 }
@@ -243,7 +244,12 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
   // iteration. Every vertex outside stays on the root joint: transfer and smoothing on this part
   // give the same rows as on the whole face, bit for bit (smoothing changes a row only next to a
   // row that is not pure root; see docs/performance.md).
-  const int smooth_rings = std::max(0, options.smooth.iterations);
+  // A smoothing radius (a Maskle's setting) becomes iterations on this face's edges.
+  SmoothOptions smooth = options.smooth;
+  if (smooth.radius > 0.0f)
+    smooth.iterations = smoothing_iterations_for_radius(mesh, transfer_sphere(fitted, options.transfer_options),
+                                                        frame.size, smooth);
+  const int smooth_rings = std::max(0, smooth.iterations);
   MeshPart part;
   WeightRows w;  // #part vertices x #J
   if (options.transfer == TransferKind::envelope) {
@@ -284,11 +290,12 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
 
   {
     StageTimer st(result.stages, progress, "smoothing");
-    if (options.smooth.iterations > 0) {
+    if (smooth.iterations > 0) {
       Adjacency adj = vertex_adjacency(uint32_t(part.mesh.positions.size()), part.mesh.triangles);
-      smooth_weights(w, nj, adj, options.smooth);
+      smooth_weights(w, nj, adj, smooth);
     }
-    st.count("iterations", options.smooth.iterations);
+    st.count("iterations", smooth.iterations);
+    if (smooth.radius > 0.0f) st.count("radius", smooth.radius);
   }
   part.mesh = TriMesh();
 

@@ -154,6 +154,10 @@ void validate_maskle(const Maskle& m, const std::string& file) {
   }
   if (m.fit.smooth && (*m.fit.smooth < 0 || *m.fit.smooth > 1000))
     throw input_error(file, "fit.smooth", "must be 0..1000, not " + std::to_string(*m.fit.smooth));
+  if (m.fit.smooth_radius && !(*m.fit.smooth_radius > 0.0 && *m.fit.smooth_radius <= 10.0))
+    throw input_error(file, "fit.smooth_radius", "must be in (0, 10], not " + std::to_string(*m.fit.smooth_radius));
+  if (m.fit.smooth && m.fit.smooth_radius)
+    throw input_error(file, "fit.smooth_radius", "and fit.smooth cannot both be set");
 }
 
 namespace {

@@ -5,7 +5,11 @@
 // and non-negative; Jacobi (read old, write new) makes the result independent of the thread count.
 #include "maskle/smooth.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <tbb/parallel_for.h>
+#include <glm/geometric.hpp>
 
 namespace maskle {
 
@@ -48,6 +52,29 @@ void smooth_weights(WeightRows& weights, uint32_t joint_count, const Adjacency& 
     });
     weights.swap(next);
   }
+}
+
+int smoothing_iterations_for_radius(const TriMesh& mesh, const Ball& ball, float size, const SmoothOptions& options) {
+  if (!(options.radius > 0.0f) || !(size > 0.0f) || !(options.strength > 0.0f)) return 0;
+  const float r2 = ball.radius * ball.radius;
+  auto inside = [&](uint32_t v) {
+    const glm::vec3 d = mesh.positions[v] - ball.centre;
+    return glm::dot(d, d) <= r2;
+  };
+  double sum = 0.0;  // in mesh order: the same sum on any thread count
+  size_t count = 0;
+  for (const glm::uvec3& t : mesh.triangles) {
+    if (!inside(t.x) || !inside(t.y) || !inside(t.z)) continue;
+    for (int k = 0; k < 3; ++k) {
+      const glm::vec3 e = mesh.positions[t[(k + 1) % 3]] - mesh.positions[t[k]];
+      sum += double(glm::dot(e, e));
+    }
+    count += 3;
+  }
+  if (count == 0 || !(sum > 0.0)) return 0;
+  const double h2 = sum / double(count) / (double(size) * size);  // mean squared edge length / S^2
+  const double n = 2.0 * double(options.radius) * options.radius / (double(options.strength) * h2);
+  return int(std::min(1000.0, std::round(n)));
 }
 
 }  // namespace maskle

@@ -176,6 +176,10 @@ TEST(Fit, MaskleSettingsOverTheMethodsDefaults) {
       << "no one_to_one setting: the default (on)";
   m.fit.one_to_one = false;
   EXPECT_FALSE(with_maskle_settings(fit_options_for(Method::maskle), m).registration.one_to_one);
+  Maskle r;
+  r.fit.smooth_radius = 0.22;
+  EXPECT_FLOAT_EQ(with_maskle_settings(fit_options_for(Method::maskle), r).smooth.radius, 0.22f);
+  EXPECT_EQ(with_maskle_settings(fit_options_for(Method::paper), r).smooth.radius, 0.0f) << "not for the paper";
   FitOptions o = fit_options_for(Method::maskle);
   o.transfer_options.max_distance = 0.5f;
   EXPECT_EQ(with_maskle_settings(o, m).transfer_options.max_distance, 0.5f) << "other settings untouched";

@@ -168,6 +168,30 @@ TEST(GltfIo, MaskleFitSettings) {
     e = error_of([&] { load_maskle(tmp_path("mask_fit_bad.gltf")); }, "one_to_one " + bad.dump());
     EXPECT_EQ(e.field(), "extras.maskle.fit.one_to_one") << e.what();
   }
+  for (const json& bad : {json(0), json(-0.1), json(10.5), json("0.2")}) {
+    broken = doc;
+    broken["nodes"][0]["extras"]["maskle"]["fit"].erase("smooth");
+    broken["nodes"][0]["extras"]["maskle"]["fit"]["smooth_radius"] = bad;
+    write_file_atomic(tmp_path("mask_fit_bad.gltf"), broken.dump());
+    e = error_of([&] { load_maskle(tmp_path("mask_fit_bad.gltf")); }, "smooth_radius " + bad.dump());
+    EXPECT_EQ(e.field(), "extras.maskle.fit.smooth_radius") << e.what();
+  }
+  broken = doc;
+  broken["nodes"][0]["extras"]["maskle"]["fit"]["smooth_radius"] = 0.2;
+  write_file_atomic(tmp_path("mask_fit_bad.gltf"), broken.dump());
+  e = error_of([&] { load_maskle(tmp_path("mask_fit_bad.gltf")); }, "smooth and smooth_radius");
+  EXPECT_EQ(e.field(), "extras.maskle.fit.smooth_radius") << e.what();
+  {
+    Maskle r = m;
+    r.fit.smooth.reset();
+    r.fit.smooth_radius = 0.22;
+    write_maskle(r, tmp_path("mask_fit_radius.glb"));
+    const Maskle back = load_maskle(tmp_path("mask_fit_radius.glb"));
+    ASSERT_TRUE(back.fit.smooth_radius.has_value());
+    EXPECT_EQ(*back.fit.smooth_radius, 0.22);
+    EXPECT_FALSE(back.fit.smooth.has_value());
+    EXPECT_VALID(tmp_path("mask_fit_radius.glb"));
+  }
   m.fit.one_to_one = false;
   write_maskle(m, tmp_path("mask_fit.gltf"));
   EXPECT_EQ(json::parse(read_file(tmp_path("mask_fit.gltf")))["nodes"][0]["extras"]["maskle"]["fit"],

@@ -359,6 +359,15 @@ TEST(ValidateMaskle, RejectsAFitSettingOutOfRange) {
   Maskle m = good_maskle();
   m.fit.smooth = 1000;
   EXPECT_EQ(rejection(m), "") << "1000 iterations is allowed";
+  for (double bad : {0.0, -0.5, 10.5}) {
+    Maskle r = good_maskle();
+    r.fit.smooth_radius = bad;
+    expect_rejected(r, "fit.smooth_radius", "smoothing radius " + std::to_string(bad));
+  }
+  m.fit.smooth_radius = 0.22;
+  expect_rejected(m, "fit.smooth_radius", "iterations and a radius");
+  m.fit.smooth.reset();
+  EXPECT_EQ(rejection(m), "") << "a radius alone is allowed";
 }
 
 }  // namespace

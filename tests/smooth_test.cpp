@@ -1,5 +1,6 @@
 #include "maskle/smooth.h"
 
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -49,4 +50,34 @@ TEST(Smooth, ZeroIterationsAndPureRootRegionsChangeNothing) {
   smooth_weights(same, nj, adj, SmoothOptions{1, 0.5f});
   EXPECT_LT(same[1], 1.0f) << "vertex 0 shares with its root neighbours";
   EXPECT_EQ(same[(nv - 1) * nj], 1.0f) << "the far corner stays pure root";
+}
+
+// A radius becomes iterations on the face's own edges: n = round(2 r^2 / (s h^2)), h the rms edge
+// length in face-size units, over the triangles inside the ball; the same radius on a grid twice as
+// fine takes four times the iterations.
+TEST(Smooth, IterationsForARadiusFollowTheEdgeLength) {
+  TriMesh one;
+  one.positions = {{0, 0, 0}, {1, 0, 0}, {0.5f, std::sqrt(3.0f) / 2, 0}};  // every edge 1
+  one.triangles = {{0, 1, 2}};
+  const Ball all{glm::vec3(0.0f), 10.0f};
+  SmoothOptions o;
+  EXPECT_EQ(smoothing_iterations_for_radius(one, all, 1.0f, o), 0) << "no radius, no iterations";
+  o.radius = 0.5f;
+  EXPECT_EQ(smoothing_iterations_for_radius(one, all, 1.0f, o), 1) << "2 * 0.25 / (0.5 * 1)";
+  o.radius = 1.0f;
+  EXPECT_EQ(smoothing_iterations_for_radius(one, all, 1.0f, o), 4);
+  EXPECT_EQ(smoothing_iterations_for_radius(one, all, 2.0f, o), 16) << "edges of half a face size";
+  EXPECT_EQ(smoothing_iterations_for_radius(one, Ball{glm::vec3(5.0f), 1.0f}, 1.0f, o), 0)
+      << "no triangle in the ball";
+  o.radius = 10.0f;
+  EXPECT_EQ(smoothing_iterations_for_radius(one, all, 100.0f, o), 1000) << "bounded";
+
+  o.radius = 0.3f;
+  const TriMesh coarse = test::grid(10, 10, 0, 1, 0, 1), fine = test::grid(20, 20, 0, 1, 0, 1);
+  const int nc = smoothing_iterations_for_radius(coarse, all, 1.0f, o);
+  const int nf = smoothing_iterations_for_radius(fine, all, 1.0f, o);
+  EXPECT_GT(nc, 10);
+  EXPECT_EQ(nc, 27) << "edges 0.1, 0.1 and 0.1414: h^2 = 0.0133, 2 * 0.09 / (0.5 * 0.0133)";
+  EXPECT_NEAR(double(nf) / nc, 4.0, 0.05)
+      << "iterations go with 1 / h^2: " << nc << " and " << nf;
 }

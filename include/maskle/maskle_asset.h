@@ -26,8 +26,9 @@ struct JointAnchor {
 // The fit settings a Maskle is meant to be used with (extras.maskle.fit). Each one unset means the
 // method's default; a setting given on the command line (or to the library) overrides them.
 struct MaskleFitSettings {
-  std::optional<int> smooth;        // weight smoothing iterations (SmoothOptions::iterations), 0..1000
-  std::optional<bool> one_to_one;   // RegisterOptions::one_to_one
+  std::optional<int> smooth;            // weight smoothing iterations (SmoothOptions::iterations), 0..1000
+  std::optional<double> smooth_radius;  // or a smoothing radius (SmoothOptions::radius, S units), (0, 10]
+  std::optional<bool> one_to_one;       // RegisterOptions::one_to_one
 };
 
 struct Maskle {

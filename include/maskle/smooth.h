@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "maskle/mesh.h"
+#include "maskle/spatial.h"
 #include "maskle/weight_rows.h"
 
 namespace maskle {
@@ -13,7 +14,17 @@ struct SmoothOptions {
   // lip borders. The paper method smooths twice.
   int iterations = 0;
   float strength = 0.5f;  // move this fraction toward the neighbour average per iteration
+  // > 0: smooth to this radius instead, in face-size units S, whatever the face's resolution: the
+  // fit sets `iterations` from the face's edges near the mask (smoothing_iterations_for_radius).
+  float radius = 0.0f;
 };
+
+// The iterations that smooth to options.radius (face-size units; size = S) on this face: each
+// Jacobi iteration spreads a weight by a kernel of variance s h^2 / 2 per surface axis (h the rms
+// edge length), so n iterations reach sigma^2 = n s h^2 / 2 and n = round(2 r^2 / (s h^2)), with h
+// measured over the edges of the triangles whose three corners lie in `ball` (the part the
+// transfer weights). 0 when radius <= 0 or no triangle is in the ball; at most 1000.
+int smoothing_iterations_for_radius(const TriMesh& mesh, const Ball& ball, float size, const SmoothOptions& options);
 
 // weights: #V x joint_count, in/out. Rows stay non-negative and sum to one; rows that are
 // entirely root (joint 0) and have only root neighbours do not change. Parallel and deterministic

@@ -20,6 +20,7 @@ struct BakeArgs {
   int margin = BakeOptions{}.margin_rings;
   int fit_smooth = -1;         // -1: the Maskle carries no smoothing setting
   std::string fit_one_to_one;  // "on" / "off"; empty: the Maskle carries none
+  double fit_smooth_radius = 0.0;  // 0: none
   bool verbose = false;
 };
 
@@ -70,6 +71,7 @@ int run_bake(const BakeArgs& a) {
   }
   m = bake_average(m, more, fit_options);
   if (a.fit_smooth >= 0) m.fit.smooth = a.fit_smooth;
+  if (a.fit_smooth_radius > 0.0) m.fit.smooth_radius = a.fit_smooth_radius;
   if (!a.fit_one_to_one.empty()) m.fit.one_to_one = a.fit_one_to_one == "on";
   write_maskle(m, a.output);
   if (a.verbose)
@@ -107,6 +109,11 @@ Command add_bake(CLI::App& root) {
                 "Weight smoothing iterations the Maskle asks its fits for (stored in extras.maskle.fit; "
                 "a fit's --smooth overrides it)")
       ->check(CLI::Range(0, 1000));
+  c->add_option("--fit-smooth-radius", args->fit_smooth_radius,
+                "Weight smoothing radius (face-size units) the Maskle asks its fits for, as iterations resolved on "
+                "each face's edges (stored in extras.maskle.fit; a fit's --smooth overrides it)")
+      ->check(CLI::Range(0.0, 10.0))
+      ->excludes("--fit-smooth");
   c->add_option("--fit-one-to-one", args->fit_one_to_one,
                 "Registration's one-mask-vertex-per-face-vertex rule the Maskle asks its fits for (stored in "
                 "extras.maskle.fit; a fit's --reg-one-to-one overrides it)")

@@ -110,6 +110,7 @@ nlohmann::ordered_json settings_json(const std::string& method, const std::strin
   s["registration_iterations"] = o.registration.iterations;
   s["registration_one_to_one"] = o.registration.one_to_one;
   s["smoothing"] = {{"iterations", o.smooth.iterations}, {"strength", o.smooth.strength}};
+  if (o.smooth.radius > 0.0f) s["smoothing"]["radius"] = o.smooth.radius;  // iterations: the smoothing stage's
   s["face_check"] = o.placement.face_check.enabled;  // false: --force
   s["threads"] = threads;
   return s;

@@ -102,14 +102,22 @@ Maskle maskle_of_model(const Model& m, const std::string& path) {
     const json& fit = x["fit"];
     if (!fit.is_object()) throw input_error(path, "extras.maskle.fit", "must be an object");
     for (auto it = fit.begin(); it != fit.end(); ++it)
-      if (it.key() != "smooth" && it.key() != "one_to_one")
+      if (it.key() != "smooth" && it.key() != "smooth_radius" && it.key() != "one_to_one")
         throw input_error(path, "extras.maskle.fit." + it.key(),
-                          "is not a fit setting a Maskle can carry (smooth, one_to_one)");
+                          "is not a fit setting a Maskle can carry (smooth, smooth_radius, one_to_one)");
     if (fit.contains("smooth")) {
       const json& v = fit["smooth"];
       if (!v.is_number_integer() || v.get<int64_t>() < 0 || v.get<int64_t>() > 1000)
         throw input_error(path, "extras.maskle.fit.smooth", "must be an integer 0..1000");
       mk.fit.smooth = v.get<int>();
+    }
+    if (fit.contains("smooth_radius")) {
+      const json& v = fit["smooth_radius"];
+      if (!v.is_number() || !(v.get<double>() > 0.0) || v.get<double>() > 10.0)
+        throw input_error(path, "extras.maskle.fit.smooth_radius", "must be a number in (0, 10] (face-size units)");
+      if (fit.contains("smooth"))
+        throw input_error(path, "extras.maskle.fit.smooth_radius", "and fit.smooth cannot both be set");
+      mk.fit.smooth_radius = v.get<double>();
     }
     if (fit.contains("one_to_one")) {
       const json& v = fit["one_to_one"];
@@ -185,6 +193,7 @@ void write_maskle(const Maskle& mk, const std::string& path) {
                                        {"offset", {a.offset.x, a.offset.y, a.offset.z}}};
   }
   if (mk.fit.smooth) x["fit"]["smooth"] = *mk.fit.smooth;
+  if (mk.fit.smooth_radius) x["fit"]["smooth_radius"] = *mk.fit.smooth_radius;
   if (mk.fit.one_to_one) x["fit"]["one_to_one"] = *mk.fit.one_to_one;
   tinygltf::Node mask_node;
   mask_node.name = mk.name;
