@@ -67,6 +67,35 @@ if (a !== 3 || b !== 0) { console.error("report smoothing iterations " + a + " /
 expect 1 "--fit-smooth out of range" "--fit-smooth" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" \
   --fit-smooth -2 -o "$tmp/x.glb"
 
+# --- a smoothing radius and the one-to-one rule carried (--fit-smooth-radius, --fit-one-to-one): the
+# radius becomes iterations on the face's edges (reported by the smoothing stage), --smooth N and
+# --reg-one-to-one override them
+expect 0 "bake carrying a smoothing radius and one-to-one off" "" -- "$bin" bake --gold "$ex/gold.glb" \
+  -m "$ex/markers.json" --name makehuman7 --fit-smooth-radius 0.2 --fit-one-to-one off -o "$tmp/radius.glb"
+"$bin" fit -i "$car/face.glb" -m "$car/markers.json" --maskle "$tmp/radius.glb" -o "$tmp/radius_fit.glb" -q \
+  --report "$tmp/radius.json" 2>"$tmp/err" || fail "fit with the radius Maskle: $(cat "$tmp/err")"
+"$bin" fit -i "$car/face.glb" -m "$car/markers.json" --maskle "$tmp/radius.glb" --smooth 0 --reg-one-to-one on \
+  -o "$tmp/radius_over.glb" -q --report "$tmp/radius_over.json" 2>"$tmp/err" ||
+  fail "fit overriding the radius Maskle: $(cat "$tmp/err")"
+"$bin" fit -i "$car/face.glb" -m "$car/markers.json" --maskle "$tmp/nosetting.glb" --reg-one-to-one off \
+  -o "$tmp/off_flag.glb" -q 2>"$tmp/err" || fail "fit --reg-one-to-one off: $(cat "$tmp/err")"
+cmp -s "$tmp/radius_over.glb" "$tmp/plain.glb" && pass "--smooth 0 --reg-one-to-one on override both: the plain Maskle's bytes" ||
+  fail "--smooth 0 --reg-one-to-one on did not override the carried settings"
+cmp -s "$tmp/off_flag.glb" "$tmp/plain.glb" && fail "--reg-one-to-one off changed nothing" ||
+  pass "--reg-one-to-one off changes the rig"
+node -e '
+const fs = require("fs");
+const [r, o] = process.argv.slice(1).map((f) => JSON.parse(fs.readFileSync(f)));
+const stage = (j) => j.stages.find((s) => s.name === "smoothing").counts;
+const ok = r.settings.smoothing.radius > 0.19 && r.settings.smoothing.radius < 0.21 && stage(r).iterations > 0 &&
+  r.settings.registration_one_to_one === false && o.settings.smoothing.radius === undefined &&
+  stage(o).iterations === 0 && o.settings.registration_one_to_one === true;
+if (!ok) { console.error(JSON.stringify([r.settings, stage(r), o.settings, stage(o)])); process.exit(1); }' \
+  "$tmp/radius.json" "$tmp/radius_over.json" && pass "--report: radius 0.2 resolved to iterations, one-to-one off; both overridden" ||
+  fail "--report smoothing radius / one-to-one"
+expect 1 "--fit-smooth with --fit-smooth-radius" "excludes" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" \
+  --fit-smooth 3 --fit-smooth-radius 0.2 -o "$tmp/x.glb"
+
 # --- refusals: exit 1 naming the option, exit 2 naming the file and field; no output
 expect 1 "two --gold, one --markers" "error: --markers: --gold and -m/--markers come in pairs: 2 --gold, 1 --markers" -- \
   "$bin" bake --gold "$ex/gold.glb" --gold "$car/gold.glb" -m "$ex/markers.json" -o "$tmp/x.glb"
