@@ -11,6 +11,10 @@
 // whose normal agrees and that is near enough), w_i = 1 (landmarks: marker_weight), L the
 // uniform graph Laplacian of the mask's edges, lambda decreasing each round (stiff first, then
 // follow the face). Sparse Cholesky (Eigen SimplicialLDLT), three right-hand sides.
+// In feature-aware rounds a face vertex picked by several mask vertices is the target of the best
+// of them only (one_to_one); the others get the point-to-plane target of its tangent plane (the
+// uniqueness rule of Zinsser et al. 2003, "A refined ICP algorithm for robust 3-D correspondence
+// estimation"; point-to-plane as Chen and Medioni 1992).
 // settle_markers runs the same fit with the landmark pin fading (marker_decay) so the face's
 // features place the landmarks, and moves the markers that are far from them: a marker is a hint.
 #include "maskle/register.h"

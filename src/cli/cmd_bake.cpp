@@ -70,8 +70,15 @@ int run_bake(const BakeArgs& a) {
     if (a.name != BakeOptions{}.name) m.name = a.name;
   }
   m = bake_average(m, more, fit_options);
-  if (a.fit_smooth >= 0) m.fit.smooth = a.fit_smooth;
-  if (a.fit_smooth_radius > 0.0) m.fit.smooth_radius = a.fit_smooth_radius;
+  // A smoothing setting given replaces the template's, iterations or radius.
+  if (a.fit_smooth >= 0) {
+    m.fit.smooth = a.fit_smooth;
+    m.fit.smooth_radius.reset();
+  }
+  if (a.fit_smooth_radius > 0.0) {
+    m.fit.smooth_radius = a.fit_smooth_radius;
+    m.fit.smooth.reset();
+  }
   if (!a.fit_one_to_one.empty()) m.fit.one_to_one = a.fit_one_to_one == "on";
   write_maskle(m, a.output);
   if (a.verbose)
