@@ -813,6 +813,9 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
     for (int k = 0; k < marker_count; ++k) mp[k] = x[maskle.landmarks[k]];
     RegisterOptions ro;
     ro.marker_weight = 1e-3f;  // the landmarks follow the face, not the rigid guess
+    // The search was measured and set without the one-to-one rule (docs/algorithms/find-markers.md);
+    // with it, one face of the bench's variants lost a marker by 6.6 % of the eye distance.
+    ro.one_to_one = false;
     RegisterStats rs = register_maskle(x, maskle, mp, part, nullptr, S, ro);
     out.counts.emplace_back("registered_matched", rs.matched);
     out.counts.emplace_back("match_distance_after", rs.match_distance_after);

@@ -244,11 +244,17 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
   // iteration. Every vertex outside stays on the root joint: transfer and smoothing on this part
   // give the same rows as on the whole face, bit for bit (smoothing changes a row only next to a
   // row that is not pure root; see docs/performance.md).
-  // A smoothing radius (a Maskle's setting) becomes iterations on this face's edges.
+  // A smoothing radius (a Maskle's setting) becomes iterations on this face's edges: those within
+  // the fitted mask's reach from its centroid (a ball that turns with the face, unlike the
+  // transfer's sphere around the axis-aligned bounds).
   SmoothOptions smooth = options.smooth;
-  if (smooth.radius > 0.0f)
-    smooth.iterations = smoothing_iterations_for_radius(mesh, transfer_sphere(fitted, options.transfer_options),
-                                                        frame.size, smooth);
+  if (smooth.radius > 0.0f) {
+    Ball reach;
+    for (const glm::vec3& p : fitted) reach.centre += p;
+    reach.centre /= float(std::max<size_t>(1, fitted.size()));
+    for (const glm::vec3& p : fitted) reach.radius = std::max(reach.radius, glm::length(p - reach.centre));
+    smooth.iterations = smoothing_iterations_for_radius(mesh, reach, frame.size, smooth);
+  }
   const int smooth_rings = std::max(0, smooth.iterations);
   MeshPart part;
   WeightRows w;  // #part vertices x #J

@@ -22,8 +22,8 @@ struct SmoothOptions {
 // The iterations that smooth to options.radius (face-size units; size = S) on this face: each
 // Jacobi iteration spreads a weight by a kernel of variance s h^2 / 2 per surface axis (h the rms
 // edge length), so n iterations reach sigma^2 = n s h^2 / 2 and n = round(2 r^2 / (s h^2)), with h
-// measured over the edges of the triangles whose three corners lie in `ball` (the part the
-// transfer weights). 0 when radius <= 0 or no triangle is in the ball; at most 1000.
+// measured over the edges of the triangles whose three corners lie in `ball` (the fit passes the
+// ball around the fitted mask's centroid that holds the mask). 0 when radius <= 0 or no triangle is in the ball; at most 1000.
 int smoothing_iterations_for_radius(const TriMesh& mesh, const Ball& ball, float size, const SmoothOptions& options);
 
 // weights: #V x joint_count, in/out. Rows stay non-negative and sum to one; rows that are
