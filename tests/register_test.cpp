@@ -4,6 +4,7 @@
 
 #include "helpers.h"
 #include "maskle/error.h"
+#include "maskle/fit.h"
 #include "maskle/spatial.h"
 
 using namespace maskle;
@@ -175,4 +176,15 @@ TEST(Register, OneToOneKeepsADenseMaskFromClusteringOnACoarseFace) {
   // sagitta, nearer than the start.
   // (Measured: 0.031 at the start, 0.017 registered.)
   EXPECT_LT(mean_distance(spread), 0.6 * mean_distance(cap.positions)) << "and draw near the face";
+  // Which vertex keeps a face vertex does not depend on the thread count.
+  std::vector<glm::vec3> one = cap.positions, two = cap.positions;
+  {
+    auto limit = limit_threads(1);
+    register_maskle(one, m, markers, face, nullptr, 1.0f, o);
+  }
+  {
+    auto limit = limit_threads(2);
+    register_maskle(two, m, markers, face, nullptr, 1.0f, o);
+  }
+  EXPECT_TRUE(one == two && one == spread) << "bit-identical with 1 and 2 threads";
 }

@@ -119,7 +119,7 @@ Command add_bake(CLI::App& root) {
   c->add_option("--fit-smooth-radius", args->fit_smooth_radius,
                 "Weight smoothing radius (face-size units) the Maskle asks its fits for, as iterations resolved on "
                 "each face's edges (stored in extras.maskle.fit; a fit's --smooth overrides it)")
-      ->check(CLI::Range(0.0, 10.0))
+      ->check(CLI::Range(1e-6, 10.0))
       ->excludes("--fit-smooth");
   c->add_option("--fit-one-to-one", args->fit_one_to_one,
                 "Registration's one-mask-vertex-per-face-vertex rule the Maskle asks its fits for (stored in "

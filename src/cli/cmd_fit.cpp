@@ -225,8 +225,8 @@ Command add_fit(CLI::App& root) {
       ->group("Algorithm");
   c->add_option("--smooth", args->smooth,
                 "Weight smoothing iterations (default: " + number_text(d.smooth.iterations) +
-                    ", or the Maskle's own setting if it carries one; paper: " + number_text(paper.smooth.iterations) +
-                    ")")
+                    ", or the Maskle's own setting if it carries one, iterations or a radius; paper: " +
+                    number_text(paper.smooth.iterations) + "); replaces a carried radius")
       ->check(CLI::Range(0, 1000))
       ->group("Algorithm");
   c->add_option("--max-iterations", args->max_iterations,

@@ -2,6 +2,7 @@
 #include "report.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "maskle/error.h"
@@ -109,8 +110,11 @@ nlohmann::ordered_json settings_json(const std::string& method, const std::strin
   s["shrink"] = {{"a", o.shrink.a}, {"b", o.shrink.b}, {"max_iterations", o.shrink.max_iterations}};
   s["registration_iterations"] = o.registration.iterations;
   s["registration_one_to_one"] = o.registration.one_to_one;
-  s["smoothing"] = {{"iterations", o.smooth.iterations}, {"strength", o.smooth.strength}};
-  if (o.smooth.radius > 0.0f) s["smoothing"]["radius"] = o.smooth.radius;  // iterations: the smoothing stage's
+  // A radius is resolved to iterations on the face: those are in the smoothing stage's counts.
+  if (o.smooth.radius > 0.0f)
+    s["smoothing"] = {{"radius", std::round(double(o.smooth.radius) * 1e6) / 1e6}, {"strength", o.smooth.strength}};
+  else
+    s["smoothing"] = {{"iterations", o.smooth.iterations}, {"strength", o.smooth.strength}};
   s["face_check"] = o.placement.face_check.enabled;  // false: --force
   s["threads"] = threads;
   return s;

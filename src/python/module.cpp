@@ -550,7 +550,8 @@ maskle   the Maskle file; None: the bundled default Maskle.
 method   "maskle" (default) or "paper" (the paper exactly), as --method.
 threads  worker threads, 0 = all cores (results do not depend on it). The limit is process-wide
          while the fit runs (TBB), so concurrent fits should pass the same value.
-transfer "rays" or "envelope", as --transfer; smooth: smoothing iterations, as --smooth.
+transfer "rays" or "envelope", as --transfer; smooth: smoothing iterations, as --smooth (replaces
+         the Maskle's carried iterations or radius).
 mesh, node  the face mesh or node by name, as --mesh/--node (default: the largest triangle mesh).
 force    rig even when the markers do not describe a face, as --force.
 

@@ -87,7 +87,7 @@ node -e '
 const fs = require("fs");
 const [r, o] = process.argv.slice(1).map((f) => JSON.parse(fs.readFileSync(f)));
 const stage = (j) => j.stages.find((s) => s.name === "smoothing").counts;
-const ok = r.settings.smoothing.radius > 0.19 && r.settings.smoothing.radius < 0.21 && stage(r).iterations > 0 &&
+const ok = r.settings.smoothing.radius === 0.2 && r.settings.smoothing.iterations === undefined && stage(r).iterations > 0 &&
   r.settings.registration_one_to_one === false && o.settings.smoothing.radius === undefined &&
   stage(o).iterations === 0 && o.settings.registration_one_to_one === true;
 if (!ok) { console.error(JSON.stringify([r.settings, stage(r), o.settings, stage(o)])); process.exit(1); }' \
@@ -95,6 +95,14 @@ if (!ok) { console.error(JSON.stringify([r.settings, stage(r), o.settings, stage
   fail "--report smoothing radius / one-to-one"
 expect 1 "--fit-smooth with --fit-smooth-radius" "excludes" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" \
   --fit-smooth 3 --fit-smooth-radius 0.2 -o "$tmp/x.glb"
+expect 1 "--fit-smooth-radius 0" "--fit-smooth-radius" -- "$bin" bake --gold "$ex/gold.glb" -m "$ex/markers.json" \
+  --fit-smooth-radius 0 -o "$tmp/x.glb"
+# the radius is the iterations it resolves to: the bytes of --smooth N --reg-one-to-one off, N from the report
+n=$(node -e 'console.log(JSON.parse(require("fs").readFileSync(process.argv[1])).stages.find((s) => s.name === "smoothing").counts.iterations)' "$tmp/radius.json")
+"$bin" fit -i "$car/face.glb" -m "$car/markers.json" --maskle "$tmp/nosetting.glb" --smooth "$n" --reg-one-to-one off \
+  -o "$tmp/radius_as_n.glb" -q 2>"$tmp/err" || fail "fit --smooth $n: $(cat "$tmp/err")"
+cmp -s "$tmp/radius_fit.glb" "$tmp/radius_as_n.glb" && pass "the carried radius gives the bytes of --smooth $n --reg-one-to-one off" ||
+  fail "the carried radius differs from --smooth $n --reg-one-to-one off"
 
 # --- refusals: exit 1 naming the option, exit 2 naming the file and field; no output
 expect 1 "two --gold, one --markers" "error: --markers: --gold and -m/--markers come in pairs: 2 --gold, 1 --markers" -- \

@@ -282,3 +282,23 @@ def test_maskle_carried_smoothing_and_its_override(tmp_path):
     positions, triangles = read_glb_mesh(car / "face.glb")
     arrays = maskle.fit_arrays(positions, triangles, markers=markers_of(car), maskle=tmp_path / "smooth3.glb")
     assert arrays.report["settings"]["smoothing"]["iterations"] == 3
+
+
+def test_maskle_carried_radius_and_smooth_replacing_it(tmp_path):
+    # A Maskle baked with --fit-smooth-radius smooths to that radius (iterations resolved on the
+    # face, in the smoothing stage's counts); smooth=N replaces the radius with N iterations.
+    car = EXAMPLES[1]
+    cli("bake", "--gold", NEUTRAL / "gold.glb", "-m", NEUTRAL / "markers.json", "--fit-smooth-radius", "0.1",
+        "-o", tmp_path / "radius.glb")
+    cli("bake", "--gold", NEUTRAL / "gold.glb", "-m", NEUTRAL / "markers.json", "-o", tmp_path / "plain.glb")
+    markers = str(car / "markers.json")
+    carried = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "radius.glb")
+    stage = [s for s in carried.report["stages"] if s["name"] == "smoothing"][0]["counts"]
+    n = int(stage["iterations"])
+    assert n > 0 and carried.report["settings"]["smoothing"]["radius"] == 0.1
+    same = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "plain.glb", smooth=n)
+    assert np.array_equal(carried.weights, same.weights), "the radius is its resolved iterations"
+    replaced = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "radius.glb", smooth=0)
+    plain = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "plain.glb")
+    assert "radius" not in replaced.report["settings"]["smoothing"]
+    assert np.array_equal(replaced.weights, plain.weights)
