@@ -9,21 +9,26 @@
 
 using namespace maskle;
 
+// The part of a sphere mesh in front of z = zmin (vertices and the triangles among them).
+static TriMesh front_cap(const TriMesh& sphere, float zmin) {
+  TriMesh cap;
+  std::vector<int> id(sphere.positions.size(), -1);
+  for (size_t i = 0; i < sphere.positions.size(); ++i)
+    if (sphere.positions[i].z > zmin) {
+      id[i] = int(cap.positions.size());
+      cap.positions.push_back(sphere.positions[i]);
+    }
+  for (const glm::uvec3& t : sphere.triangles)
+    if (id[t.x] >= 0 && id[t.y] >= 0 && id[t.z] >= 0)
+      cap.triangles.push_back({uint32_t(id[t.x]), uint32_t(id[t.y]), uint32_t(id[t.z])});
+  return cap;
+}
+
 TEST(Register, PullsAnOffsetCapOntoTheSphere) {
   TriMesh face = test::icosphere(4, 1.0f);
   TriangleTree tree(face.positions, face.triangles);
   // The mask: the front cap (z > 0.5) of a sphere of radius 1.08, i.e. 8% off the face.
-  TriMesh big = test::icosphere(3, 1.08f);
-  TriMesh cap;
-  std::vector<int> id(big.positions.size(), -1);
-  for (size_t i = 0; i < big.positions.size(); ++i)
-    if (big.positions[i].z > 0.5f) {
-      id[i] = int(cap.positions.size());
-      cap.positions.push_back(big.positions[i]);
-    }
-  for (const glm::uvec3& t : big.triangles)
-    if (id[t.x] >= 0 && id[t.y] >= 0 && id[t.z] >= 0)
-      cap.triangles.push_back({uint32_t(id[t.x]), uint32_t(id[t.y]), uint32_t(id[t.z])});
+  TriMesh cap = front_cap(test::icosphere(3, 1.08f), 0.5f);
   MarkerIndices lm;
   MarkerPoints markers;
   for (int k = 0; k < marker_count; ++k) {
@@ -124,17 +129,7 @@ TEST(Register, SettleMarkersKeepsPreciseMarkersAndMovesFarOnes) {
 // spread over the surface; without, mask vertices collapse in clusters onto the face's vertices.
 TEST(Register, OneToOneKeepsADenseMaskFromClusteringOnACoarseFace) {
   TriMesh face = test::icosphere(2, 1.0f);  // 162 vertices
-  TriMesh big = test::icosphere(4, 1.02f);  // 2562 vertices, 16 x as dense
-  TriMesh cap;
-  std::vector<int> id(big.positions.size(), -1);
-  for (size_t i = 0; i < big.positions.size(); ++i)
-    if (big.positions[i].z > 0.6f) {
-      id[i] = int(cap.positions.size());
-      cap.positions.push_back(big.positions[i]);
-    }
-  for (const glm::uvec3& t : big.triangles)
-    if (id[t.x] >= 0 && id[t.y] >= 0 && id[t.z] >= 0)
-      cap.triangles.push_back({uint32_t(id[t.x]), uint32_t(id[t.y]), uint32_t(id[t.z])});
+  TriMesh cap = front_cap(test::icosphere(4, 1.02f), 0.6f);  // of 2562 vertices, 16 x as dense
   MarkerIndices lm;
   MarkerPoints markers;
   for (int k = 0; k < marker_count; ++k) {

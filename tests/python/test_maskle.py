@@ -263,12 +263,17 @@ def test_output_error(neutral_rig, tmp_path):
     assert (tmp_path / "shared.bin").read_bytes() == before
 
 
+def bake_carrying(tmp_path, name, *flags):
+    """The neutral head's Maskle baked with the given --fit-* flags, and without: two paths."""
+    for out, extra in ((name, flags), ("plain.glb", ())):
+        cli("bake", "--gold", NEUTRAL / "gold.glb", "-m", NEUTRAL / "markers.json", *extra, "-o", tmp_path / out)
+    return tmp_path / name, tmp_path / "plain.glb"
+
+
 def test_maskle_carried_smoothing_and_its_override(tmp_path):
     # A Maskle baked with --fit-smooth 3 smooths its fits three times unless smooth= is given.
     car = EXAMPLES[1]
-    cli("bake", "--gold", NEUTRAL / "gold.glb", "-m", NEUTRAL / "markers.json", "--fit-smooth", "3",
-        "-o", tmp_path / "smooth3.glb")
-    cli("bake", "--gold", NEUTRAL / "gold.glb", "-m", NEUTRAL / "markers.json", "-o", tmp_path / "plain.glb")
+    bake_carrying(tmp_path, "smooth3.glb", "--fit-smooth", "3")
     markers = str(car / "markers.json")
     carried = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "smooth3.glb")
     flagged = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "plain.glb", smooth=3)
@@ -288,9 +293,7 @@ def test_maskle_carried_radius_and_smooth_replacing_it(tmp_path):
     # A Maskle baked with --fit-smooth-radius smooths to that radius (iterations resolved on the
     # face, in the smoothing stage's counts); smooth=N replaces the radius with N iterations.
     car = EXAMPLES[1]
-    cli("bake", "--gold", NEUTRAL / "gold.glb", "-m", NEUTRAL / "markers.json", "--fit-smooth-radius", "0.1",
-        "-o", tmp_path / "radius.glb")
-    cli("bake", "--gold", NEUTRAL / "gold.glb", "-m", NEUTRAL / "markers.json", "-o", tmp_path / "plain.glb")
+    bake_carrying(tmp_path, "radius.glb", "--fit-smooth-radius", "0.1")
     markers = str(car / "markers.json")
     carried = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "radius.glb")
     stage = [s for s in carried.report["stages"] if s["name"] == "smoothing"][0]["counts"]
