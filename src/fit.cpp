@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <exception>
 #include <memory>
 
@@ -254,6 +255,15 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
     reach.centre /= float(std::max<size_t>(1, fitted.size()));
     for (const glm::vec3& p : fitted) reach.radius = std::max(reach.radius, glm::length(p - reach.centre));
     smooth.iterations = smoothing_iterations_for_radius(mesh, reach, frame.size, smooth);
+    if (smooth.iterations > smooth.max_radius_iterations) {
+      char radius[32];
+      std::snprintf(radius, sizeof radius, "%g", double(smooth.radius));
+      result.warnings.push_back(std::string("smoothing: the Maskle's radius of ") + radius +
+                                " face sizes needs " + std::to_string(smooth.iterations) +
+                                " iterations on this mesh; smoothing " + std::to_string(smooth.max_radius_iterations) +
+                                " (a narrower radius)");
+      smooth.iterations = smooth.max_radius_iterations;
+    }
   }
   const int smooth_rings = std::max(0, smooth.iterations);
   MeshPart part;

@@ -74,7 +74,7 @@ int smoothing_iterations_for_radius(const TriMesh& mesh, const Ball& ball, float
   if (count == 0 || !(sum > 0.0)) return 0;
   const double h2 = sum / double(count) / (double(size) * size);  // mean squared edge length / S^2
   const double n = 2.0 * double(options.radius) * options.radius / (double(options.strength) * h2);
-  return int(std::min(1000.0, std::round(n)));
+  return int(std::min(1e6, std::round(n)));
 }
 
 }  // namespace maskle

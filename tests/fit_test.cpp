@@ -184,3 +184,21 @@ TEST(Fit, MaskleSettingsOverTheMethodsDefaults) {
   o.transfer_options.max_distance = 0.5f;
   EXPECT_EQ(with_maskle_settings(o, m).transfer_options.max_distance, 0.5f) << "other settings untouched";
 }
+
+// A carried radius is resolved on the face; one that would need more than max_radius_iterations
+// smooths that many and says so.
+TEST(Fit, SmoothingRadiusIsResolvedAndBounded) {
+  Example e = load_example("mh_caricature");
+  Maskle m = load_maskle(root + "/maskles/default.glb");
+  m.fit.smooth_radius = 0.1;
+  FitResult small = fit_face(e.face.mesh, e.face.path, e.markers, m, with_maskle_settings(fit_options_for(Method::maskle), m));
+  const double n = stage_count(small, "smoothing", "iterations");
+  EXPECT_GT(n, 0.0);
+  EXPECT_LT(n, 64.0);
+  EXPECT_TRUE(small.warnings.empty());
+  m.fit.smooth_radius = 1.0;  // 100 x the iterations of 0.1
+  FitResult big = fit_face(e.face.mesh, e.face.path, e.markers, m, with_maskle_settings(fit_options_for(Method::maskle), m));
+  EXPECT_EQ(stage_count(big, "smoothing", "iterations"), 64.0);
+  ASSERT_EQ(big.warnings.size(), 1u);
+  EXPECT_NE(big.warnings[0].find("smoothing 64 (a narrower radius)"), std::string::npos) << big.warnings[0];
+}

@@ -70,7 +70,7 @@ TEST(Smooth, IterationsForARadiusFollowTheEdgeLength) {
   EXPECT_EQ(smoothing_iterations_for_radius(one, Ball{glm::vec3(5.0f), 1.0f}, 1.0f, o), 0)
       << "no triangle in the ball";
   o.radius = 10.0f;
-  EXPECT_EQ(smoothing_iterations_for_radius(one, all, 100.0f, o), 1000) << "bounded";
+  EXPECT_EQ(smoothing_iterations_for_radius(one, all, 100.0f, o), 1000000) << "bounded";
 
   o.radius = 0.3f;
   const TriMesh coarse = test::grid(10, 10, 0, 1, 0, 1), fine = test::grid(20, 20, 0, 1, 0, 1);

@@ -17,13 +17,18 @@ struct SmoothOptions {
   // > 0: smooth to this radius instead, in face-size units S, whatever the face's resolution: the
   // fit sets `iterations` from the face's edges near the mask (smoothing_iterations_for_radius).
   float radius = 0.0f;
+  // A radius never costs more than this many iterations: on a face dense enough to need more (a
+  // head of more than about 20,000 vertices at the Bento Maskle's 0.23) the fit smooths this many,
+  // a narrower radius, and warns. Jacobi iterations cost in proportion to their number.
+  int max_radius_iterations = 64;
 };
 
 // The iterations that smooth to options.radius (face-size units; size = S) on this face: each
 // Jacobi iteration spreads a weight by a kernel of variance s h^2 / 2 per surface axis (h the rms
 // edge length), so n iterations reach sigma^2 = n s h^2 / 2 and n = round(2 r^2 / (s h^2)), with h
 // measured over the edges of the triangles whose three corners lie in `ball` (the fit passes the
-// ball around the fitted mask's centroid that holds the mask). 0 when radius <= 0 or no triangle is in the ball; at most 1000.
+// ball around the fitted mask's centroid that holds the mask). 0 when radius <= 0 or no triangle is in
+// the ball; at most 10^6 (the fit then smooths at most max_radius_iterations).
 int smoothing_iterations_for_radius(const TriMesh& mesh, const Ball& ball, float size, const SmoothOptions& options);
 
 // weights: #V x joint_count, in/out. Rows stay non-negative and sum to one; rows that are
