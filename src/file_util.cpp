@@ -194,10 +194,14 @@ bool same_file(const std::string& a, const std::string& b) {
   if (ea && eb) return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
   if (ea || eb) return false;  // one exists, the other does not
   // Neither exists yet (two outputs): the same path however it is spelled (./x, dir/../x, absolute).
-  std::error_code ea_, eb_;
-  const std::filesystem::path pa = std::filesystem::weakly_canonical(std::filesystem::absolute(a, ea_), ea_);
-  const std::filesystem::path pb = std::filesystem::weakly_canonical(std::filesystem::absolute(b, eb_), eb_);
-  return !ea_ && !eb_ && pa == pb;
+  const std::string na = normalised_path(a);
+  return !na.empty() && na == normalised_path(b);
+}
+
+std::string normalised_path(const std::string& path) {
+  std::error_code e;
+  const std::filesystem::path p = std::filesystem::weakly_canonical(std::filesystem::absolute(path, e), e);
+  return e ? std::string() : p.string();
 }
 
 }  // namespace maskle

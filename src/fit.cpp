@@ -48,6 +48,11 @@ FitOptions with_maskle_settings(FitOptions options, const Maskle& maskle) {
   return options;
 }
 
+void set_smoothing_iterations(FitOptions& options, int iterations) {
+  options.smooth.iterations = iterations;
+  options.smooth.radius = 0.0f;
+}
+
 StageTimer::StageTimer(std::vector<StageReport>& out, const Progress& progress, const std::string& name)
     : out_(out), progress_(progress), start_(std::chrono::steady_clock::now()) {
   report_.name = name;

@@ -591,38 +591,23 @@ using PSplitter = CGAL::Sliding_midpoint<PTraits>;
 using PKdTree = CGAL::Kd_tree<PTraits, PSplitter, CGAL::Tag_true, CGAL::Tag_true>;
 using PSearch = CGAL::Orthogonal_k_neighbor_search<PTraits, PDistance, PSplitter, PKdTree>;
 
-// A set of points and its kd-tree.
-struct PointPart {
-  std::vector<PPoint> points;
-  std::unique_ptr<PSearch::Tree> tree;
-
-  void build() {
-    if (points.empty()) return;  // no tree over nothing (CGAL's build reads its first point); nearest() checks
-    tree = std::make_unique<PSearch::Tree>(boost::counting_iterator<uint32_t>(0),
-                                           boost::counting_iterator<uint32_t>(uint32_t(points.size())),
-                                           PSearch::Splitter(), PTraits(IndexedPoints{&points}));
-    tree->build();  // build now: later const queries are then thread-safe
-  }
-  // (squared distance, index) of the k nearest, nearest first.
-  void nearest(const PPoint& q, uint32_t k, std::vector<std::pair<double, uint32_t>>& out) const {
-    out.clear();
-    if (points.empty()) return;
-    PDistance dist(IndexedPoints{&points});
-    PSearch search(*tree, q, k, 0, true, dist);
-    for (auto it = search.begin(); it != search.end(); ++it)
-      out.emplace_back(it->second, it->first);
-  }
-};
 }  // namespace
 
+// The points and their kd-tree.
 struct PointTree::Impl {
-  PointPart all;
+  std::vector<PPoint> points;
+  std::unique_ptr<PSearch::Tree> tree;
 };
 
 PointTree::PointTree(const std::vector<glm::vec3>& pts) : impl_(std::make_unique<Impl>()) {
-  impl_->all.points.reserve(pts.size());
-  for (const glm::vec3& p : pts) impl_->all.points.emplace_back(p.x, p.y, p.z);
-  impl_->all.build();
+  Impl& im = *impl_;
+  im.points.reserve(pts.size());
+  for (const glm::vec3& p : pts) im.points.emplace_back(p.x, p.y, p.z);
+  if (im.points.empty()) return;  // no tree over nothing (CGAL's build reads its first point); nearest() checks
+  im.tree = std::make_unique<PSearch::Tree>(boost::counting_iterator<uint32_t>(0),
+                                            boost::counting_iterator<uint32_t>(uint32_t(im.points.size())),
+                                            PSearch::Splitter(), PTraits(IndexedPoints{&im.points}));
+  im.tree->build();  // build now: later const queries are then thread-safe
 }
 
 PointTree::~PointTree() = default;
@@ -630,10 +615,10 @@ PointTree::~PointTree() = default;
 void PointTree::nearest(const glm::vec3& p, uint32_t k, std::vector<uint32_t>& out) const {
   out.clear();
   const Impl& im = *impl_;
-  if (k == 0 || im.all.points.empty()) return;
-  thread_local std::vector<std::pair<double, uint32_t>> found;
-  im.all.nearest(PPoint(p.x, p.y, p.z), k, found);
-  for (const auto& f : found) out.push_back(f.second);
+  if (k == 0 || im.points.empty()) return;
+  PDistance dist(IndexedPoints{&im.points});
+  PSearch search(*im.tree, PPoint(p.x, p.y, p.z), k, 0, true, dist);  // nearest first
+  for (auto it = search.begin(); it != search.end(); ++it) out.push_back(it->first);
 }
 
 }  // namespace maskle

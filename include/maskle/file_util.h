@@ -30,4 +30,8 @@ void write_files_atomic(const std::vector<std::pair<std::string, std::function<v
 // however spelled ("./x", "d/../x", absolute).
 bool same_file(const std::string& a, const std::string& b);
 
+// The absolute path with "." and ".." resolved and symbolic links of its existing part followed
+// (std::filesystem::weakly_canonical); empty when that fails.
+std::string normalised_path(const std::string& path);
+
 }  // namespace maskle

@@ -58,6 +58,8 @@ FitOptions fit_options_for(Method method);
 // weight transfer (Method::maskle, TransferKind::rays) takes them; the paper method and the
 // envelope baseline keep their own.
 FitOptions with_maskle_settings(FitOptions options, const Maskle& maskle);
+// The caller's own smoothing (--smooth N, smooth=N): N iterations, replacing a carried radius.
+void set_smoothing_iterations(FitOptions& options, int iterations);
 
 // One pipeline stage as reported by -v and --report.
 struct StageReport {

@@ -17,9 +17,9 @@ struct SmoothOptions {
   // > 0: smooth to this radius instead, in face-size units S, whatever the face's resolution: the
   // fit sets `iterations` from the face's edges near the mask (smoothing_iterations_for_radius).
   float radius = 0.0f;
-  // A radius never costs more than this many iterations: on a face dense enough to need more (a
-  // head of more than about 20,000 vertices at the Bento Maskle's 0.23) the fit smooths this many,
-  // a narrower radius, and warns. Jacobi iterations cost in proportion to their number.
+  // A radius never costs more than this many iterations: on a face dense enough to need more (the
+  // count grows with the vertex count; at the Bento Maskle's 0.23, 51 on an 8982-vertex head) the
+  // fit smooths this many, a narrower radius, and warns. Iterations cost in proportion to their number.
   int max_radius_iterations = 64;
 };
 

@@ -101,10 +101,7 @@ int run_fit(const FitArgs& a) {
   }
   options = with_maskle_settings(options, maskle);
   // The command line overrides the Maskle's settings.
-  if (a.smooth >= 0) {
-    options.smooth.iterations = a.smooth;
-    options.smooth.radius = 0.0f;
-  }
+  if (a.smooth >= 0) set_smoothing_iterations(options, a.smooth);
   if (!a.reg_one_to_one.empty()) options.registration.one_to_one = a.reg_one_to_one == "on";
   MarkerSearch search;
   std::string search_template_path = maskle_path;

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <system_error>
 #include <iostream>
 
 #include <sys/stat.h>
@@ -94,11 +93,9 @@ void check_outputs(const std::vector<std::string>& inputs, const std::vector<Out
     struct stat st {};
     const bool made = std::any_of(made_dirs.begin(), made_dirs.end(), [&](const std::string& m) {
       if (m.empty()) return false;
-      std::error_code e1, e2;
-      const std::filesystem::path d = std::filesystem::weakly_canonical(std::filesystem::absolute(dir, e1), e1);
-      const std::filesystem::path r = std::filesystem::weakly_canonical(std::filesystem::absolute(m, e2), e2);
+      const std::filesystem::path d = normalised_path(dir), r = normalised_path(m);
       const auto mismatch = std::mismatch(r.begin(), r.end(), d.begin(), d.end());
-      return !e1 && !e2 && mismatch.first == r.end();  // dir is m or inside it
+      return !d.empty() && !r.empty() && mismatch.first == r.end();  // dir is m or inside it
     });
     if (!made && (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)))
       throw Error(ExitCode::output, o.path, o.option, "the directory " + dir + " does not exist");

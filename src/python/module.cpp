@@ -275,10 +275,7 @@ std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_a
     rig->header.maskle = maskle_path;
     rig->header.output = nullptr;
     options = with_maskle_settings(options, maskle);
-    if (smooth) {  // an argument given overrides the Maskle's settings
-      options.smooth.iterations = *smooth;
-      options.smooth.radius = 0.0f;
-    }
+    if (smooth) set_smoothing_iterations(options, *smooth);  // an argument given overrides the Maskle's
     rig->settings = cli::settings_json(method, transfer, threads, options);
     finish_fit(*rig, face.path, maskle, markers_in.kind == MarkersArg::search, options, others);
     rig->seconds = seconds_since(t0);
@@ -374,10 +371,7 @@ std::shared_ptr<Rig> fit_arrays(const py::object& positions, const py::object& t
     rig->header.maskle = maskle_path;
     rig->header.output = nullptr;
     options = with_maskle_settings(options, maskle);
-    if (smooth) {  // an argument given overrides the Maskle's settings
-      options.smooth.iterations = *smooth;
-      options.smooth.radius = 0.0f;
-    }
+    if (smooth) set_smoothing_iterations(options, *smooth);  // an argument given overrides the Maskle's
     rig->settings = cli::settings_json(method, transfer, threads, options);
     finish_fit(*rig, "arrays", maskle, markers_in.kind == MarkersArg::search, options, others);
     rig->seconds = seconds_since(t0);
