@@ -30,6 +30,9 @@ class Rig:
     def joint_positions(self) -> npt.NDArray[np.float64]:
         """(J, 3) world-space joint positions."""
     @property
+    def fitted_maskle(self) -> npt.NDArray[np.float64]:
+        """(M, 3) world-space positions of the fitted Maskle's vertices, the Maskle's order."""
+    @property
     def weights(self) -> npt.NDArray[np.float32]:
         """(V, J) skin weights (read-only view), rows sum to 1, the face's vertex order."""
     @property
@@ -54,6 +57,7 @@ def fit(
     mesh: Optional[str] = None,
     node: Optional[str] = None,
     force: bool = False,
+    one_to_one: Optional[bool] = None,
 ) -> Rig: ...
 def fit_arrays(
     positions: npt.ArrayLike,
@@ -66,6 +70,7 @@ def fit_arrays(
     transfer: str = "rays",
     smooth: Optional[int] = None,
     force: bool = False,
+    one_to_one: Optional[bool] = None,
 ) -> Rig: ...
 def find_markers(
     face: PathLike,

@@ -240,7 +240,7 @@ void finish_fit(Rig& rig, const std::string& file, const Maskle& maskle, bool se
 std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_arg_in, const py::object& maskle_arg_in,
                          const std::string& method, int threads, const std::string& transfer, std::optional<int> smooth,
                          const std::optional<std::string>& mesh_name, const std::optional<std::string>& node_name,
-                         bool force) {
+                         bool force, std::optional<bool> one_to_one) {
   const std::string input = path_arg(face_arg, "face");
   const MarkersArg markers_in = markers_arg(markers_arg_in);
   const std::string maskle_path = maskle_arg(maskle_arg_in);
@@ -276,6 +276,7 @@ std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_a
     rig->header.output = nullptr;
     options = with_maskle_settings(options, maskle);
     if (smooth) set_smoothing_iterations(options, *smooth);  // an argument given overrides the Maskle's
+    if (one_to_one) options.registration.one_to_one = *one_to_one;
     rig->settings = cli::settings_json(method, transfer, threads, options);
     finish_fit(*rig, face.path, maskle, markers_in.kind == MarkersArg::search, options, others);
     rig->seconds = seconds_since(t0);
@@ -341,7 +342,7 @@ TriMesh mesh_from_arrays(const py::object& positions_in, const py::object& trian
 std::shared_ptr<Rig> fit_arrays(const py::object& positions, const py::object& triangles,
                                 const py::object& markers_arg_in, const py::object& maskle_arg_in,
                                 const std::string& method, int threads, const std::string& transfer,
-                                std::optional<int> smooth, bool force) {
+                                std::optional<int> smooth, bool force, std::optional<bool> one_to_one) {
   const MarkersArg markers_in = markers_arg(markers_arg_in);
   const std::string maskle_path = maskle_arg(maskle_arg_in);
   const std::vector<MarkerTemplate> others = marker_templates(maskle_arg_in);  // no maskle: the choice
@@ -372,6 +373,7 @@ std::shared_ptr<Rig> fit_arrays(const py::object& positions, const py::object& t
     rig->header.output = nullptr;
     options = with_maskle_settings(options, maskle);
     if (smooth) set_smoothing_iterations(options, *smooth);  // an argument given overrides the Maskle's
+    if (one_to_one) options.registration.one_to_one = *one_to_one;
     rig->settings = cli::settings_json(method, transfer, threads, options);
     finish_fit(*rig, "arrays", maskle, markers_in.kind == MarkersArg::search, options, others);
     rig->seconds = seconds_since(t0);
@@ -425,6 +427,15 @@ py::array weights_array(const Rig& rig) {
   py::capsule owner(keep, [](void* p) { delete static_cast<std::shared_ptr<std::vector<float>>*>(p); });
   py::array_t<float> a({vertices, joints}, {joints * sizeof(float), sizeof(float)}, rig.weights->data(), owner);
   py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  return a;
+}
+
+py::array fitted_maskle_array(const Rig& rig) {
+  const std::vector<glm::vec3>& q = rig.result.fitted_mask;
+  py::array_t<double> a({q.size(), size_t(3)});
+  auto m = a.mutable_unchecked<2>();
+  for (size_t i = 0; i < q.size(); ++i)
+    for (int c = 0; c < 3; ++c) m(ssize_t(i), c) = double(q[i][c]);
   return a;
 }
 
@@ -505,6 +516,9 @@ PYBIND11_MODULE(maskle, m) {
           "Each joint's parent index into joint_names, -1 for the root; list of int.")
       .def_property_readonly("joint_positions", &joint_positions_array,
                              "The joints' positions, world space: numpy array (J, 3) float64.")
+      .def_property_readonly("fitted_maskle", &fitted_maskle_array,
+                             "The fitted Maskle's vertices, world space: numpy array (M, 3) float64 in the Maskle's "
+                             "own vertex order (what the weights were transferred from; the preview draws it).")
       .def_property_readonly("weights", &weights_array,
                              "The skin weights: numpy array (V, J) float32 (read-only, no copy), rows in the face's "
                              "own vertex order, columns in joint_names order; each row holds the vertex's four "
@@ -531,8 +545,8 @@ PYBIND11_MODULE(maskle, m) {
       "fit", &fit, py::arg("face"), py::arg("markers") = py::none(), py::arg("maskle") = py::none(),
       py::arg("method") = "maskle", py::arg("threads") = 0, py::kw_only(), py::arg("transfer") = "rays",
       py::arg("smooth") = py::none(), py::arg("mesh") = py::none(), py::arg("node") = py::none(),
-      py::arg("force") = false,
-      R"doc(fit(face, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, mesh=None, node=None, force=False) -> Rig
+      py::arg("force") = false, py::arg("one_to_one") = py::none(),
+      R"doc(fit(face, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, mesh=None, node=None, force=False, one_to_one=None) -> Rig
 
 Rigs the face in a .glb/.gltf file, as `maskle fit -i face` does.
 
@@ -545,7 +559,8 @@ method   "maskle" (default) or "paper" (the paper exactly), as --method.
 threads  worker threads, 0 = all cores (results do not depend on it). The limit is process-wide
          while the fit runs (TBB), so concurrent fits should pass the same value.
 transfer "rays" or "envelope", as --transfer; smooth: smoothing iterations, as --smooth (replaces
-         the Maskle's carried iterations or radius).
+         the Maskle's carried iterations or radius); one_to_one: True or False, as
+         --reg-one-to-one on|off (None: the default, or the Maskle's carried setting).
 mesh, node  the face mesh or node by name, as --mesh/--node (default: the largest triangle mesh).
 force    rig even when the markers do not describe a face, as --force.
 
@@ -557,11 +572,12 @@ The GIL is released while fitting: fits in a thread pool run in parallel.)doc");
       "fit_arrays", &fit_arrays, py::arg("positions"), py::arg("triangles"), py::arg("markers") = py::none(),
       py::arg("maskle") = py::none(), py::arg("method") = "maskle", py::arg("threads") = 0, py::kw_only(),
       py::arg("transfer") = "rays", py::arg("smooth") = py::none(), py::arg("force") = false,
-      R"doc(fit_arrays(positions, triangles, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, force=False) -> Rig
+      py::arg("one_to_one") = py::none(),
+      R"doc(fit_arrays(positions, triangles, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, force=False, one_to_one=None) -> Rig
 
 Rigs a face given as arrays: positions (V, 3) of a float dtype, world space; triangles (F, 3) of an
 integer dtype, counter-clockwise = front. The same fit as fit() on a file with these vertices
-(markers, maskle, method, threads, transfer, smooth, force as in fit()). The Rig has no glTF document:
+(markers, maskle, method, threads, transfer, smooth, force, one_to_one as in fit()). The Rig has no glTF document:
 save() raises OutputError; read joint_positions and weights instead.
 
 Raises InputError for wrong shapes or dtypes, non-finite positions, indices out of range, bad markers.)doc");

@@ -289,6 +289,45 @@ def test_maskle_carried_smoothing_and_its_override(tmp_path):
     assert arrays.report["settings"]["smoothing"]["iterations"] == 3
 
 
+def test_one_to_one_overrides_the_carried_setting(tmp_path):
+    # A Maskle baked with --fit-one-to-one off registers without the rule unless one_to_one= is
+    # given; one_to_one=False on the plain Maskle gives the carried Maskle's weights.
+    car = EXAMPLES[1]
+    bake_carrying(tmp_path, "off.glb", "--fit-one-to-one", "off")
+    markers = str(car / "markers.json")
+    carried = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "off.glb")
+    flagged = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "plain.glb", one_to_one=False)
+    overridden = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "off.glb", one_to_one=True)
+    plain = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "plain.glb")
+    assert carried.report["settings"]["registration_one_to_one"] is False
+    assert overridden.report["settings"]["registration_one_to_one"] is True
+    assert np.array_equal(carried.weights, flagged.weights)
+    assert np.array_equal(overridden.weights, plain.weights)
+    assert not np.array_equal(carried.weights, plain.weights)
+    positions, triangles = read_glb_mesh(car / "face.glb")
+    arrays = maskle.fit_arrays(positions, triangles, markers=markers_of(car), maskle=tmp_path / "plain.glb",
+                               one_to_one=False)
+    assert arrays.report["settings"]["registration_one_to_one"] is False
+    assert np.array_equal(arrays.fitted_maskle, flagged.fitted_maskle)
+
+
+def test_fitted_maskle_lies_on_the_face():
+    # The fitted Maskle: one row per Maskle vertex, on the face it was fitted to (most vertices
+    # within a small fraction of the face size of a face vertex), and not the unfitted Maskle.
+    car = EXAMPLES[1]
+    rig = maskle.fit(car / "face.glb", markers=str(car / "markers.json"))
+    load = [s for s in rig.report["stages"] if s["name"] == "load"][0]["counts"]
+    fitted = rig.fitted_maskle
+    assert fitted.shape == (int(load["maskle_vertices"]), 3) and fitted.dtype == np.float64
+    assert np.isfinite(fitted).all()
+    positions, _ = read_glb_mesh(car / "face.glb")
+    size = rig.report["placement"]["face_size"]
+    nearest = np.array([np.sqrt(((positions - p) ** 2).sum(1).min()) for p in fitted])
+    assert np.median(nearest) < 0.02 * size, np.median(nearest) / size
+    other = maskle.fit(NEUTRAL / "face.glb", markers=str(NEUTRAL / "markers.json"))
+    assert np.abs(other.fitted_maskle - fitted).max() > 0.1 * size, "each face gets its own fit"
+
+
 def test_maskle_carried_radius_and_smooth_replacing_it(tmp_path):
     # A Maskle baked with --fit-smooth-radius smooths to that radius (iterations resolved on the
     # face, in the smoothing stage's counts); smooth=N replaces the radius with N iterations.
