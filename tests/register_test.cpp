@@ -183,3 +183,81 @@ TEST(Register, OneToOneKeepsADenseMaskFromClusteringOnACoarseFace) {
   }
   EXPECT_TRUE(one == two && one == spread) << "bit-identical with 1 and 2 threads";
 }
+
+// Coverage (RegisterOptions::coverage): a mask shrunk toward the pole of the sphere it came from
+// leaves a ring of the face uncovered. Matching mask vertices to face vertices alone keeps it
+// shrunk (every mask vertex finds a face vertex under it); with coverage, the face vertices no mask
+// vertex picked pull the mask out over them, nearer where each vertex belongs.
+TEST(Register, CoverageSpreadsAShrunkMaskOverTheFace) {
+  TriMesh face = test::icosphere(4, 1.0f);
+  TriMesh cap = front_cap(face, 0.5f);  // the face's own vertices: where each mask vertex belongs
+  auto shrink = [](glm::vec3 p) {       // 85 % of its angle from the pole
+    const float a = std::acos(std::min(1.0f, p.z)) * 0.85f, r = std::hypot(p.x, p.y);
+    return r > 0 ? glm::vec3(p.x / r * std::sin(a), p.y / r * std::sin(a), std::cos(a)) : p;
+  };
+  MarkerIndices lm;
+  MarkerPoints markers;
+  for (int k = 0; k < marker_count; ++k) {
+    lm[k] = uint32_t(k * 7);
+    markers[k] = shrink(cap.positions[lm[k]]);  // the markers too: only the face can say otherwise
+  }
+  Maskle m = test::maskle_from_mesh(
+      cap, {"jaw"}, [](const glm::vec3&, uint32_t) { return 0.5f; }, lm);  // all weighted
+  std::vector<glm::vec3> start;
+  for (const glm::vec3& p : cap.positions) start.push_back(shrink(p));
+  auto error = [&](const std::vector<glm::vec3>& x) {
+    double sum = 0.0;
+    for (size_t i = 0; i < x.size(); ++i) sum += glm::length(x[i] - cap.positions[i]);
+    return sum / double(x.size());
+  };
+  RegisterOptions o;
+  o.marker_weight = 1e-3f;  // the landmarks follow the face
+  o.coverage = 0.0f;
+  std::vector<glm::vec3> matched = start;
+  register_maskle(matched, m, markers, face, nullptr, 1.0f, o);
+  o.coverage = 1.0f;
+  std::vector<glm::vec3> covered = start;
+  RegisterStats s = register_maskle(covered, m, markers, face, nullptr, 1.0f, o);
+  EXPECT_GT(s.coverage_samples, 0u);
+  EXPECT_GT(s.covered, 0u);
+  EXPECT_LT(error(covered), 0.7 * error(matched)) << "start " << error(start) << ", without coverage "
+                                                  << error(matched) << ", with " << error(covered);
+  std::vector<glm::vec3> one = start, two = start;
+  {
+    auto limit = limit_threads(1);
+    register_maskle(one, m, markers, face, nullptr, 1.0f, o);
+  }
+  {
+    auto limit = limit_threads(2);
+    register_maskle(two, m, markers, face, nullptr, 1.0f, o);
+  }
+  EXPECT_TRUE(one == two && one == covered) << "bit-identical with 1 and 2 threads";
+}
+
+// A mask exactly on the face it was cut from stays there: the face vertices no mask vertex picks
+// lie past the mask's unweighted margin, and a sample whose nearest mask vertex carries no facial
+// weight does not pull.
+TEST(Register, CoverageLeavesAnExactFitWhereItIs) {
+  TriMesh face = test::icosphere(4, 1.0f);
+  TriMesh cap = front_cap(face, 0.5f);
+  MarkerIndices lm;
+  MarkerPoints markers;
+  for (int k = 0; k < marker_count; ++k) {
+    lm[k] = uint32_t(k * 7);
+    markers[k] = cap.positions[lm[k]];
+  }
+  // Weighted above z = 0.7, a margin of unweighted rings below it.
+  Maskle m = test::maskle_from_mesh(
+      cap, {"jaw"}, [](const glm::vec3& p, uint32_t) { return p.z > 0.7f ? 0.5f : 0.0f; }, lm);
+  std::vector<glm::vec3> x = cap.positions;
+  RegisterStats s = register_maskle(x, m, markers, face, nullptr, 1.0f, RegisterOptions{});
+  EXPECT_EQ(s.covered, 0u);
+  float moved = 0.0f;
+  for (size_t i = 0; i < x.size(); ++i) moved = std::max(moved, glm::length(x[i] - cap.positions[i]));
+  EXPECT_LT(moved, 1e-4f);
+  // Weighted to its edge, the face past the edge pulls it out: the rule above is what keeps it.
+  Maskle edge = test::maskle_from_mesh(
+      cap, {"jaw"}, [](const glm::vec3&, uint32_t) { return 0.5f; }, lm);
+  std::vector<glm::vec3> y = cap.positions;
+  EXPECT_GT(register_maskle(y, edge, markers, face, nullptr, 1.0f, RegisterOptions{}).covered, 0u);
+}

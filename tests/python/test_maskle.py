@@ -344,3 +344,25 @@ def test_maskle_carried_radius_and_smooth_replacing_it(tmp_path):
     plain = maskle.fit(car / "face.glb", markers=markers, maskle=tmp_path / "plain.glb")
     assert "radius" not in replaced.report["settings"]["smoothing"]
     assert np.array_equal(replaced.weights, plain.weights)
+
+
+def test_correspondence_bench_on_the_examples():
+    # bench/correspondence.py on the bundled examples (all of the neutral head's mesh): the neutral
+    # head, which the default Maskle is cut from, is fitted to within a fraction of a millimetre of
+    # the true correspondence, the other heads are not (the registration's sliding it measures).
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [os.path.dirname(maskle.__file__),
+                                                                    os.environ.get("PYTHONPATH")])))
+    out = subprocess.run(["/usr/bin/python3", str(SOURCE / "bench" / "correspondence.py"), "--cases",
+                          str(SOURCE / "examples"), "--grid", "mh_caricature"],
+                         check=True, capture_output=True, text=True, env=env).stdout
+    rows = {}
+    for line in out.splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 11 and cells[0].startswith("mh_"):
+            rows[cells[0]] = [float(c) for c in cells[1:]]
+    assert sorted(rows) == ["mh_asian_male_old", "mh_caricature", "mh_neutral", "mh_pursed_lips"], out
+    mean, mm, unmatched = rows["mh_neutral"][0], rows["mh_neutral"][1], rows["mh_neutral"][-1]
+    assert mean < 0.2 and mm < 0.2 and unmatched == 0, rows["mh_neutral"]
+    for face in ("mh_asian_male_old", "mh_caricature", "mh_pursed_lips"):
+        assert rows[face][0] > 5 * mean, (face, rows[face])
+    assert "mh_caricature: mean error of front-facing" in out
