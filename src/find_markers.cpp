@@ -816,7 +816,6 @@ MarkerSearch find_markers(const TriMesh& face, const Maskle& maskle, const std::
     // The search was measured and set without the one-to-one rule (docs/algorithms/find-markers.md);
     // with it, one face of the bench's variants lost a marker by 6.6 % of the eye distance.
     ro.one_to_one = false;
-    ro.coverage = 0.0f;  // likewise without coverage (added after the search was set)
     RegisterStats rs = register_maskle(x, maskle, mp, part, nullptr, S, ro);
     out.counts.emplace_back("registered_matched", rs.matched);
     out.counts.emplace_back("match_distance_after", rs.match_distance_after);

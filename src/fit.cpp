@@ -45,7 +45,6 @@ FitOptions with_maskle_settings(FitOptions options, const Maskle& maskle) {
   if (maskle.fit.smooth) options.smooth.iterations = *maskle.fit.smooth;
   if (maskle.fit.smooth_radius) options.smooth.radius = float(*maskle.fit.smooth_radius);
   if (maskle.fit.one_to_one) options.registration.one_to_one = *maskle.fit.one_to_one;
-  if (maskle.fit.coverage) options.registration.coverage = float(*maskle.fit.coverage);
   return options;
 }
 
@@ -229,8 +228,6 @@ FitResult fit_face(const TriMesh& face, const std::string& face_file, const Mark
     st.count("matched", s.matched);
     st.count("match_distance_before", s.match_distance_before);
     st.count("match_distance_after", s.match_distance_after);
-    st.count("coverage_samples", s.coverage_samples);
-    st.count("covered", s.covered);
     st.count("beside_settling", registered ? 1.0 : 0.0);
     if (face_tree) st.count("face_tree_outside", face_tree->outside_built() ? 1.0 : 0.0);
   }

@@ -158,8 +158,6 @@ void validate_maskle(const Maskle& m, const std::string& file) {
     throw input_error(file, "fit.smooth_radius", "must be in (0, 10], not " + std::to_string(*m.fit.smooth_radius));
   if (m.fit.smooth && m.fit.smooth_radius)
     throw input_error(file, "fit.smooth_radius", "and fit.smooth cannot both be set");
-  if (m.fit.coverage && !(*m.fit.coverage >= 0.0 && *m.fit.coverage <= 100.0))
-    throw input_error(file, "fit.coverage", "must be in [0, 100], not " + std::to_string(*m.fit.coverage));
 }
 
 namespace {

@@ -15,10 +15,6 @@
 // of them only (one_to_one); the others get the point-to-plane target of its tangent plane (the
 // uniqueness rule of Zinsser et al. 2003, "A refined ICP algorithm for robust 3-D correspondence
 // estimation"; point-to-plane as Chen and Medioni 1992).
-// Coverage, the backward half of the matching: the face samples no mask vertex picked pull their
-// nearest mask vertices along the surface, shared by a Gaussian of the matching cost (the soft
-// assignment of coherent point drift, Myronenko and Song 2010, "Point set registration: coherent
-// point drift"), so the mask spreads over the face it left uncovered.
 // settle_markers runs the same fit with the landmark pin fading (marker_decay) so the face's
 // features place the landmarks, and moves the markers that are far from them: a marker is a hint.
 #include "maskle/register.h"
@@ -27,7 +23,6 @@
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <unordered_set>
 
 #include <tbb/parallel_for.h>
 #include <Eigen/Sparse>
@@ -104,42 +99,6 @@ MatchSamples match_samples(const TriMesh& face, const std::vector<glm::vec3>& x,
   return samples;
 }
 
-static float mean_edge_length(const std::vector<glm::vec3>& x, const Adjacency& adj) {
-  double sum = 0.0;
-  size_t count = 0;
-  for (uint32_t i = 0; i + 1 < adj.offsets.size(); ++i)
-    for (uint32_t k = adj.offsets[i]; k < adj.offsets[i + 1]; ++k) {
-      sum += double(glm::length(x[i] - x[adj.neighbours[k]]));
-      ++count;
-    }
-  return count ? float(sum / double(count)) : 0.0f;
-}
-
-// The samples the coverage term draws from: all of them, or, on a face with more than
-// `per_vertex` samples per mask vertex, the first sample (in face order) of every cube of side
-// `cell`, so the term's cost follows the mask's size rather than the face's.
-static std::vector<uint32_t> coverage_subset(const MatchSamples& s, size_t mask_vertices, uint32_t per_vertex,
-                                             float cell) {
-  const size_t ns = s.positions.size();
-  std::vector<uint32_t> subset;
-  if (ns <= size_t(per_vertex) * mask_vertices || !(cell > 0.0f)) {
-    subset.resize(ns);
-    for (size_t q = 0; q < ns; ++q) subset[q] = uint32_t(q);
-    return subset;
-  }
-  glm::vec3 lo(std::numeric_limits<float>::max());
-  for (const glm::vec3& p : s.positions) lo = glm::min(lo, p);
-  std::unordered_set<uint64_t> seen;
-  seen.reserve(size_t(per_vertex) * mask_vertices);
-  for (size_t q = 0; q < ns; ++q) {
-    const glm::vec3 c = (s.positions[q] - lo) / cell;
-    const uint64_t key = (uint64_t(c.x) & 0x1fffff) | ((uint64_t(c.y) & 0x1fffff) << 21) |
-                         ((uint64_t(c.z) & 0x1fffff) << 42);
-    if (seen.insert(key).second) subset.push_back(uint32_t(q));
-  }
-  return subset;
-}
-
 bool uses_face_tree(const RegisterOptions& options) {
   const bool feature = options.normal_weight > 0.0f && options.feature_rounds > 0;
   return !feature || options.iterations > options.feature_rounds;
@@ -178,25 +137,6 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
   std::vector<int> pick_of(n, -1);  // feature-aware rounds: the face sample picked, and its cost
   std::vector<float> cost_of(n, 0.0f);
   std::vector<int> owner;
-  // Coverage: the samples it draws from (fixed for the registration), and per round the weight of
-  // each mask vertex's target (1, plus its coverage target's weight).
-  const bool coverage = options.coverage > 0.0f && points != nullptr && options.coverage_neighbours > 0;
-  const std::vector<uint32_t> cover =
-      coverage ? coverage_subset(samples, size_t(n), options.coverage_samples_per_vertex, 0.5f * mean_edge_length(x, adj))
-               : std::vector<uint32_t>{};
-  stats.coverage_samples = uint32_t(cover.size());
-  std::vector<double> target_weight(n, 1.0);
-  std::vector<uint8_t> claimed;
-  std::vector<float> share;
-  std::vector<uint32_t> share_vertex;
-  const uint32_t kc = std::min<uint32_t>(options.coverage_neighbours, 16);
-  // A sample pulls only when its nearest mask vertex carries facial weight: the Maskle's margin
-  // (weighted region plus a few rings, docs/algorithms/bake.md) is not meant to cover the face
-  // past it, and without this rule an exact fit would not stay exact.
-  std::vector<uint8_t> weighted(coverage ? size_t(n) : 0, 0);
-  for (size_t i = 0; i < weighted.size(); ++i)
-    for (uint32_t j = 1; j < maskle.joint_count(); ++j)
-      if (maskle.weight(uint32_t(i), j) > 0.0f) weighted[i] = 1;
   auto match = [&](int round) {
     const std::vector<glm::vec3> normals = vertex_normals(x, maskle.triangles);
     const bool feature = points && round <= options.feature_rounds;
@@ -249,66 +189,6 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
         target[i] = x[i] - glm::dot(x[i] - samples.positions[q], nq) * nq;
       }
     }
-    std::fill(target_weight.begin(), target_weight.end(), 1.0);
-    if (feature && coverage && !cover.empty()) {
-      claimed.assign(samples.positions.size(), 0);
-      for (int i = 0; i < n; ++i)
-        if (pick_of[i] >= 0) claimed[size_t(pick_of[i])] = 1;
-      const float sigma = options.coverage_sigma * mean_edge_length(x, adj);
-      const float inv2s2 = sigma > 0.0f ? 1.0f / (2.0f * sigma * sigma) : 0.0f;
-      const PointTree mask_tree(x);
-      // Each unclaimed sample's shares of its nearest mask vertices, in parallel, one sample at a
-      // time; summed below in sample order, so the sums do not depend on the thread count.
-      share.assign(cover.size() * kc, 0.0f);
-      share_vertex.assign(cover.size() * kc, 0);
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, cover.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
-        std::vector<uint32_t> near;
-        for (size_t c = r.begin(); c != r.end(); ++c) {
-          const uint32_t q = cover[c];
-          if (claimed[q]) continue;
-          mask_tree.nearest(samples.positions[q], kc, near);
-          if (near.empty() || !weighted[near[0]]) continue;
-          float sum = 0.0f;
-          for (size_t k = 0; k < near.size(); ++k) {
-            const uint32_t m = near[k];
-            const glm::vec3 dp = samples.positions[q] - x[m];
-            if (glm::dot(samples.normals[q], normals[m]) < options.min_normal_dot || glm::length(dp) > max_dist)
-              continue;
-            const glm::vec3 dn = samples.normals[q] - normals[m];
-            const float e = std::exp(-(glm::dot(dp, dp) + feature2 * glm::dot(dn, dn)) * inv2s2);
-            share[c * kc + k] = e;
-            share_vertex[c * kc + k] = m;
-            sum += e;
-          }
-          for (size_t k = 0; k < kc; ++k) share[c * kc + k] = sum > 0.0f ? share[c * kc + k] / sum : 0.0f;
-        }
-      });
-      std::vector<float> pulled(n, 0.0f);
-      std::vector<glm::vec3> pull(n, glm::vec3(0.0f));
-      for (size_t c = 0; c < cover.size(); ++c)
-        for (size_t k = 0; k < kc; ++k) {
-          const float a = share[c * kc + k];
-          if (a <= 0.0f) continue;
-          const uint32_t m = share_vertex[c * kc + k];
-          pulled[m] += a;
-          pull[m] += a * samples.positions[cover[c]];
-        }
-      stats.covered = 0;
-      for (int i = 0; i < n; ++i) {
-        if (!(pulled[i] > 1e-6f)) continue;
-        glm::vec3 b = pull[i] / pulled[i];
-        b -= glm::dot(b - x[i], normals[i]) * normals[i];  // along the surface only
-        const float wb = options.coverage * std::min(pulled[i], 1.0f);
-        if (has_target[i]) {
-          target[i] = (target[i] + wb * b) / (1.0f + wb);
-        } else {
-          target[i] = b;
-          has_target[i] = 1;
-        }
-        target_weight[i] = has_target[i] && pick_of[i] >= 0 ? 1.0 + wb : wb;
-        ++stats.covered;
-      }
-    }
     uint32_t matched = 0;
     double distance = 0.0;
     for (int i = 0; i < n; ++i)
@@ -335,7 +215,7 @@ RegisterStats register_maskle(std::vector<glm::vec3>& x, const Maskle& maskle, c
       for (int i = 0; i < n; ++i)
         if (has_target[i]) {
           glm::vec3 d = target[i] - x[i];
-          w[i] = target_weight[i];
+          w[i] = 1.0;
           rhs.row(i) << d.x, d.y, d.z;
         }
     }
@@ -371,9 +251,6 @@ MarkerPoints settle_markers(std::vector<glm::vec3> x, const Maskle& maskle, cons
   RegisterOptions o = options;
   o.marker_decay = hint.decay;
   o.marker_floor = hint.floor;
-  // Without coverage: with the pin fading, its pull slides landmarks along the surface, and
-  // precise clicks then move (2 markers on 6 of the 11 bench faces; docs/algorithms/register.md).
-  o.coverage = 0.0f;
   register_maskle(x, maskle, face_markers, face, face_tree, size, o, samples);
   MarkerPoints out = face_markers;
   uint32_t count = 0;

@@ -29,7 +29,6 @@ struct MaskleFitSettings {
   std::optional<int> smooth;            // weight smoothing iterations (SmoothOptions::iterations), 0..1000
   std::optional<double> smooth_radius;  // or a smoothing radius (SmoothOptions::radius, S units), (0, 10]
   std::optional<bool> one_to_one;       // RegisterOptions::one_to_one
-  std::optional<double> coverage;       // RegisterOptions::coverage, [0, 100] (0 = off)
 };
 
 struct Maskle {

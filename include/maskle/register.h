@@ -43,20 +43,6 @@ struct RegisterOptions {
   // plane (free to slide). Otherwise a face coarser than the mask, or a chin longer than the
   // mask's, draws clusters of mask vertices onto single face vertices (docs/algorithms/register.md).
   bool one_to_one = true;
-  // Coverage, the backward half of the matching: in a feature-aware round, every face sample that
-  // no mask vertex picked shares one unit of pull among its `coverage_neighbours` nearest mask
-  // vertices (normals agreeing, within max_distance) in proportion to exp(-cost / 2 sigma^2), the
-  // matching's cost, sigma = coverage_sigma times the mask's mean edge length (a soft assignment as
-  // in coherent point drift, Myronenko and Song 2010). A mask vertex's coverage target is the mean
-  // of the samples pulling it, moved onto its own tangent plane (it slides, it does not leave the
-  // surface), weighted coverage * min(1, its share) beside its own target. So the mask spreads over
-  // the face parts it left uncovered instead of settling where the stiff first rounds put it.
-  // 0 = off. Faces with more than `coverage_samples_per_vertex` samples per mask vertex use one
-  // sample per cube of half the mask's mean edge (the first in face order) for it.
-  float coverage = 1.0f;
-  float coverage_sigma = 1.0f;
-  uint32_t coverage_neighbours = 4;
-  uint32_t coverage_samples_per_vertex = 8;
 };
 
 // Markers as a hint: how far a marker may be from where the face's features put its landmark.
@@ -76,8 +62,6 @@ struct RegisterStats {
   // any motion, and with the last round's matching once more after the last solve.
   float match_distance_before = 0;
   float match_distance_after = 0;
-  uint32_t coverage_samples = 0;  // face samples the coverage term draws from (0: off)
-  uint32_t covered = 0;           // mask vertices with a coverage target in the last round
 };
 
 // Whether registration with these options queries the face's triangle tree (closest-point

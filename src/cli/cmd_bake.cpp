@@ -20,7 +20,6 @@ struct BakeArgs {
   int margin = BakeOptions{}.margin_rings;
   int fit_smooth = -1;         // -1: the Maskle carries no smoothing setting
   std::string fit_one_to_one;  // "on" / "off"; empty: the Maskle carries none
-  double fit_coverage = -1.0;  // < 0: the Maskle carries none
   double fit_smooth_radius = 0.0;  // 0: none
   bool verbose = false;
 };
@@ -81,7 +80,6 @@ int run_bake(const BakeArgs& a) {
     m.fit.smooth.reset();
   }
   if (!a.fit_one_to_one.empty()) m.fit.one_to_one = a.fit_one_to_one == "on";
-  if (a.fit_coverage >= 0.0) m.fit.coverage = a.fit_coverage;
   write_maskle(m, a.output);
   if (a.verbose)
     std::fprintf(stderr, "bake: %zu face%s, %u vertices, %zu faces, %u joints, %zu tongue vertices -> %s\n",
@@ -127,10 +125,6 @@ Command add_bake(CLI::App& root) {
                 "Registration's one-mask-vertex-per-face-vertex rule the Maskle asks its fits for (stored in "
                 "extras.maskle.fit; a fit's --reg-one-to-one overrides it)")
       ->check(CLI::IsMember({"on", "off"}));
-  c->add_option("--fit-coverage", args->fit_coverage,
-                "Weight of the registration's coverage term the Maskle asks its fits for, 0 = off (stored in "
-                "extras.maskle.fit; a fit's --reg-coverage overrides it)")
-      ->check(CLI::Range(0.0, 100.0));
   c->add_option("-o,--output", args->output, "Baked Maskle (.glb/.gltf)")->required();
   c->add_flag("-v,--verbose", args->verbose, "Print what was baked");
   return {c, [args]() { return run_bake(*args); }};

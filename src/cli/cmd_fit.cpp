@@ -24,7 +24,6 @@ struct FitArgs {
   float reg_stiffness = -1.0f, reg_decay = -1.0f, reg_normal = -2.0f, reg_feature = -1.0f;
   int reg_feature_rounds = -1;
   std::string reg_one_to_one;  // "on" / "off"; empty: the default, or the Maskle's own setting
-  float reg_coverage = -1.0f;  // < 0: the default, or the Maskle's own setting
   bool force = false;
   bool verbose = false;
   bool quiet = false;
@@ -104,7 +103,6 @@ int run_fit(const FitArgs& a) {
   // The command line overrides the Maskle's settings.
   if (a.smooth >= 0) set_smoothing_iterations(options, a.smooth);
   if (!a.reg_one_to_one.empty()) options.registration.one_to_one = a.reg_one_to_one == "on";
-  if (a.reg_coverage >= 0.0f) options.registration.coverage = a.reg_coverage;
   MarkerSearch search;
   std::string search_template_path = maskle_path;
   std::string choice_warning;
@@ -261,12 +259,6 @@ Command add_fit(CLI::App& root) {
                 std::string("Registration: one mask vertex per face vertex in feature-aware matching (default ") +
                     (d.registration.one_to_one ? "on" : "off") + ", or the Maskle's own setting if it carries one)")
       ->check(CLI::IsMember({"on", "off"}))
-      ->group("Algorithm");
-  c->add_option("--reg-coverage", args->reg_coverage,
-                "Registration: weight of the coverage term, the face parts no mask vertex matched pulling the mask "
-                "along the surface; 0 = off (default " + number_text(d.registration.coverage) +
-                    ", or the Maskle's own setting if it carries one)")
-      ->check(CLI::Range(0.0, 100.0))
       ->group("Algorithm");
   c->add_option("-j,--threads", args->threads, "Worker threads (default: all cores); results do not depend on it")
       ->check(CLI::Range(0, 4096))

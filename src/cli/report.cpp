@@ -110,7 +110,6 @@ nlohmann::ordered_json settings_json(const std::string& method, const std::strin
   s["shrink"] = {{"a", o.shrink.a}, {"b", o.shrink.b}, {"max_iterations", o.shrink.max_iterations}};
   s["registration_iterations"] = o.registration.iterations;
   s["registration_one_to_one"] = o.registration.one_to_one;
-  s["registration_coverage"] = o.registration.coverage;
   // A radius is resolved to iterations on the face: those are in the smoothing stage's counts.
   if (o.smooth.radius > 0.0f)
     s["smoothing"] = {{"radius", std::round(double(o.smooth.radius) * 1e6) / 1e6}, {"strength", o.smooth.strength}};

@@ -102,9 +102,9 @@ Maskle maskle_of_model(const Model& m, const std::string& path) {
     const json& fit = x["fit"];
     if (!fit.is_object()) throw input_error(path, "extras.maskle.fit", "must be an object");
     for (auto it = fit.begin(); it != fit.end(); ++it)
-      if (it.key() != "smooth" && it.key() != "smooth_radius" && it.key() != "one_to_one" && it.key() != "coverage")
+      if (it.key() != "smooth" && it.key() != "smooth_radius" && it.key() != "one_to_one")
         throw input_error(path, "extras.maskle.fit." + it.key(),
-                          "is not a fit setting a Maskle can carry (smooth, smooth_radius, one_to_one, coverage)");
+                          "is not a fit setting a Maskle can carry (smooth, smooth_radius, one_to_one)");
     if (fit.contains("smooth")) {
       const json& v = fit["smooth"];
       if (!v.is_number_integer() || v.get<int64_t>() < 0 || v.get<int64_t>() > 1000)
@@ -123,12 +123,6 @@ Maskle maskle_of_model(const Model& m, const std::string& path) {
       const json& v = fit["one_to_one"];
       if (!v.is_boolean()) throw input_error(path, "extras.maskle.fit.one_to_one", "must be true or false");
       mk.fit.one_to_one = v.get<bool>();
-    }
-    if (fit.contains("coverage")) {
-      const json& v = fit["coverage"];
-      if (!v.is_number() || !(v.get<double>() >= 0.0) || v.get<double>() > 100.0)
-        throw input_error(path, "extras.maskle.fit.coverage", "must be a number in [0, 100] (0 = off)");
-      mk.fit.coverage = v.get<double>();
     }
   }
   validate_maskle(mk, path);
@@ -201,7 +195,6 @@ void write_maskle(const Maskle& mk, const std::string& path) {
   if (mk.fit.smooth) x["fit"]["smooth"] = *mk.fit.smooth;
   if (mk.fit.smooth_radius) x["fit"]["smooth_radius"] = *mk.fit.smooth_radius;
   if (mk.fit.one_to_one) x["fit"]["one_to_one"] = *mk.fit.one_to_one;
-  if (mk.fit.coverage) x["fit"]["coverage"] = *mk.fit.coverage;
   tinygltf::Node mask_node;
   mask_node.name = mk.name;
   mask_node.mesh = 0;

@@ -58,7 +58,6 @@ def fit(
     node: Optional[str] = None,
     force: bool = False,
     one_to_one: Optional[bool] = None,
-    coverage: Optional[float] = None,
 ) -> Rig: ...
 def fit_arrays(
     positions: npt.ArrayLike,
@@ -72,7 +71,6 @@ def fit_arrays(
     smooth: Optional[int] = None,
     force: bool = False,
     one_to_one: Optional[bool] = None,
-    coverage: Optional[float] = None,
 ) -> Rig: ...
 def find_markers(
     face: PathLike,

@@ -186,11 +186,6 @@ FitOptions options_for(const std::string& method, const std::string& transfer, s
   return options;
 }
 
-void check_coverage(std::optional<double> coverage) {
-  if (coverage && !(*coverage >= 0.0 && *coverage <= 100.0))
-    throw Error(ExitCode::usage, "", "coverage", std::to_string(*coverage) + " is not in [0, 100]");
-}
-
 void check_threads(int threads) {
   if (threads < 0 || threads > 4096)
     throw Error(ExitCode::usage, "", "threads", std::to_string(threads) + " is not in [0, 4096]");
@@ -245,13 +240,12 @@ void finish_fit(Rig& rig, const std::string& file, const Maskle& maskle, bool se
 std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_arg_in, const py::object& maskle_arg_in,
                          const std::string& method, int threads, const std::string& transfer, std::optional<int> smooth,
                          const std::optional<std::string>& mesh_name, const std::optional<std::string>& node_name,
-                         bool force, std::optional<bool> one_to_one, std::optional<double> coverage) {
+                         bool force, std::optional<bool> one_to_one) {
   const std::string input = path_arg(face_arg, "face");
   const MarkersArg markers_in = markers_arg(markers_arg_in);
   const std::string maskle_path = maskle_arg(maskle_arg_in);
   const std::vector<MarkerTemplate> others = marker_templates(maskle_arg_in);  // no maskle: the choice
   FitOptions options = options_for(method, transfer, smooth, force);
-  check_coverage(coverage);
   check_threads(threads);
   if (mesh_name && node_name) throw Error(ExitCode::usage, "", "node", "give mesh or node, not both");
   auto rig = std::make_shared<Rig>();
@@ -283,7 +277,6 @@ std::shared_ptr<Rig> fit(const py::object& face_arg, const py::object& markers_a
     options = with_maskle_settings(options, maskle);
     if (smooth) set_smoothing_iterations(options, *smooth);  // an argument given overrides the Maskle's
     if (one_to_one) options.registration.one_to_one = *one_to_one;
-    if (coverage) options.registration.coverage = float(*coverage);
     rig->settings = cli::settings_json(method, transfer, threads, options);
     finish_fit(*rig, face.path, maskle, markers_in.kind == MarkersArg::search, options, others);
     rig->seconds = seconds_since(t0);
@@ -349,13 +342,11 @@ TriMesh mesh_from_arrays(const py::object& positions_in, const py::object& trian
 std::shared_ptr<Rig> fit_arrays(const py::object& positions, const py::object& triangles,
                                 const py::object& markers_arg_in, const py::object& maskle_arg_in,
                                 const std::string& method, int threads, const std::string& transfer,
-                                std::optional<int> smooth, bool force, std::optional<bool> one_to_one,
-                                std::optional<double> coverage) {
+                                std::optional<int> smooth, bool force, std::optional<bool> one_to_one) {
   const MarkersArg markers_in = markers_arg(markers_arg_in);
   const std::string maskle_path = maskle_arg(maskle_arg_in);
   const std::vector<MarkerTemplate> others = marker_templates(maskle_arg_in);  // no maskle: the choice
   FitOptions options = options_for(method, transfer, smooth, force);
-  check_coverage(coverage);
   check_threads(threads);
   auto rig = std::make_shared<Rig>();
   rig->mesh = mesh_from_arrays(positions, triangles);
@@ -383,7 +374,6 @@ std::shared_ptr<Rig> fit_arrays(const py::object& positions, const py::object& t
     options = with_maskle_settings(options, maskle);
     if (smooth) set_smoothing_iterations(options, *smooth);  // an argument given overrides the Maskle's
     if (one_to_one) options.registration.one_to_one = *one_to_one;
-    if (coverage) options.registration.coverage = float(*coverage);
     rig->settings = cli::settings_json(method, transfer, threads, options);
     finish_fit(*rig, "arrays", maskle, markers_in.kind == MarkersArg::search, options, others);
     rig->seconds = seconds_since(t0);
@@ -555,8 +545,8 @@ PYBIND11_MODULE(maskle, m) {
       "fit", &fit, py::arg("face"), py::arg("markers") = py::none(), py::arg("maskle") = py::none(),
       py::arg("method") = "maskle", py::arg("threads") = 0, py::kw_only(), py::arg("transfer") = "rays",
       py::arg("smooth") = py::none(), py::arg("mesh") = py::none(), py::arg("node") = py::none(),
-      py::arg("force") = false, py::arg("one_to_one") = py::none(), py::arg("coverage") = py::none(),
-      R"doc(fit(face, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, mesh=None, node=None, force=False, one_to_one=None, coverage=None) -> Rig
+      py::arg("force") = false, py::arg("one_to_one") = py::none(),
+      R"doc(fit(face, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, mesh=None, node=None, force=False, one_to_one=None) -> Rig
 
 Rigs the face in a .glb/.gltf file, as `maskle fit -i face` does.
 
@@ -570,8 +560,7 @@ threads  worker threads, 0 = all cores (results do not depend on it). The limit 
          while the fit runs (TBB), so concurrent fits should pass the same value.
 transfer "rays" or "envelope", as --transfer; smooth: smoothing iterations, as --smooth (replaces
          the Maskle's carried iterations or radius); one_to_one: True or False, as
-         --reg-one-to-one on|off; coverage: a weight in [0, 100], as --reg-coverage (None for
-         either: the default, or the Maskle's carried setting).
+         --reg-one-to-one on|off (None: the default, or the Maskle's carried setting).
 mesh, node  the face mesh or node by name, as --mesh/--node (default: the largest triangle mesh).
 force    rig even when the markers do not describe a face, as --force.
 
@@ -583,12 +572,12 @@ The GIL is released while fitting: fits in a thread pool run in parallel.)doc");
       "fit_arrays", &fit_arrays, py::arg("positions"), py::arg("triangles"), py::arg("markers") = py::none(),
       py::arg("maskle") = py::none(), py::arg("method") = "maskle", py::arg("threads") = 0, py::kw_only(),
       py::arg("transfer") = "rays", py::arg("smooth") = py::none(), py::arg("force") = false,
-      py::arg("one_to_one") = py::none(), py::arg("coverage") = py::none(),
-      R"doc(fit_arrays(positions, triangles, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, force=False, one_to_one=None, coverage=None) -> Rig
+      py::arg("one_to_one") = py::none(),
+      R"doc(fit_arrays(positions, triangles, markers=None, maskle=None, method="maskle", threads=0, *, transfer="rays", smooth=None, force=False, one_to_one=None) -> Rig
 
 Rigs a face given as arrays: positions (V, 3) of a float dtype, world space; triangles (F, 3) of an
 integer dtype, counter-clockwise = front. The same fit as fit() on a file with these vertices
-(markers, maskle, method, threads, transfer, smooth, force, one_to_one, coverage as in fit()). The Rig has no glTF document:
+(markers, maskle, method, threads, transfer, smooth, force, one_to_one as in fit()). The Rig has no glTF document:
 save() raises OutputError; read joint_positions and weights instead.
 
 Raises InputError for wrong shapes or dtypes, non-finite positions, indices out of range, bad markers.)doc");
