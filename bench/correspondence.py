@@ -27,64 +27,20 @@ unmatched) are left out and counted.
 import argparse
 import json
 import os
-import struct
 import sys
 
 import numpy as np
 
+from rswt_peer import MARKERS, read_face, vertex_normals  # the bench's reader of a face .glb (no node transforms)
+
 PROJECT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 BENCH_DIR = os.environ.get("MASKLE_BENCH_DIR", os.path.join(PROJECT, "..", "shared", "bench"))
-NAMES = ["mouth_corner_left", "mouth_corner_right", "upper_lip_top", "upper_lip_bottom", "lower_lip_top",
-         "lower_lip_bottom", "eye_left_inner", "eye_left_outer", "eye_right_inner", "eye_right_outer"]
 UNMATCHED = 0.15  # face sizes
-
-
-def read_glb_mesh(path):
-    """Positions (V, 3) and triangles (F, 3) of the first mesh node; refuses node transforms."""
-    with open(path, "rb") as f:
-        data = f.read()
-    if data[:4] != b"glTF":
-        sys.exit(f"correspondence: {path}: not a .glb")
-    off, doc, binary = 12, None, None
-    while off + 8 <= len(data):
-        length, kind = struct.unpack_from("<II", data, off)
-        chunk = data[off + 8: off + 8 + length]
-        if kind == 0x4E4F534A:
-            doc = json.loads(chunk)
-        elif kind == 0x004E4942:
-            binary = chunk
-        off += 8 + length
-
-    def accessor(i, components):
-        a = doc["accessors"][i]
-        view = doc["bufferViews"][a["bufferView"]]
-        dtype = {5126: np.float32, 5125: np.uint32, 5123: np.uint16, 5121: np.uint8}[a["componentType"]]
-        start = view.get("byteOffset", 0) + a.get("byteOffset", 0)
-        stride = view.get("byteStride", 0) or np.dtype(dtype).itemsize * components
-        rows = [np.frombuffer(binary, dtype, components, start + r * stride) for r in range(a["count"])]
-        return np.array(rows)
-
-    for node in doc["nodes"]:
-        if "mesh" in node:
-            if any(k in node for k in ("matrix", "translation", "rotation", "scale")):
-                sys.exit(f"correspondence: {path}: the face node has a transform")
-            prim = doc["meshes"][node["mesh"]]["primitives"][0]
-            return (accessor(prim["attributes"]["POSITION"], 3).astype(np.float64),
-                    accessor(prim["indices"], 1).reshape(-1, 3).astype(np.int64))
-    sys.exit(f"correspondence: {path}: no mesh")
-
-
-def vertex_normals(P, T):
-    n = np.zeros_like(P)
-    f = np.cross(P[T[:, 1]] - P[T[:, 0]], P[T[:, 2]] - P[T[:, 0]])
-    for c in range(3):
-        np.add.at(n, T[:, c], f)
-    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
 
 
 def frame(P, markers):
     """Mouth-corner midpoint, slit, up / lateral / forward axes and the face size S of the markers."""
-    m = np.array([P[markers[k]] for k in NAMES])
+    m = np.array([P[markers[k]] for k in MARKERS])
     mouth, eyes = m[:6].mean(0), m[6:].mean(0)
     size = np.linalg.norm(eyes - mouth)
     up = (eyes - mouth) / size
@@ -105,9 +61,9 @@ def main():
     a = p.parse_args()
     import maskle
 
-    ref_p, ref_t = read_glb_mesh(os.path.join(a.reference, "face.glb"))
+    ref_p, ref_t = read_face(os.path.join(a.reference, "face.glb"))
     ref_m = json.load(open(os.path.join(a.reference, "markers.json")))["markers"]
-    mask_p, _ = read_glb_mesh(a.maskle)
+    mask_p, _ = read_face(a.maskle)
     # Each Maskle vertex's vertex on the reference head (exact positions: distance 0).
     source = np.empty(len(mask_p), np.int64)
     for i in range(0, len(mask_p), 256):
@@ -127,11 +83,12 @@ def main():
     print("| face | mean S/100 | mm | tangential | normal | p95 | " + " | ".join(r for r, _ in regions) +
           " | unmatched |")
     print("|---|" + "---:|" * (6 + len(regions)))
+    grid = None
     for case in sorted(os.listdir(a.cases)):
         d = os.path.join(a.cases, case)
         if not os.path.exists(os.path.join(d, "markers.json")):
             continue
-        P, T = read_glb_mesh(os.path.join(d, "face.glb"))
+        P, T = read_face(os.path.join(d, "face.glb"))
         if len(P) != len(ref_p):
             continue  # not the reference head's mesh: no known correspondence
         rig = maskle.fit(os.path.join(d, "face.glb"), markers=os.path.join(d, "markers.json"), maskle=a.maskle)
@@ -149,11 +106,9 @@ def main():
               f"{100 * along[ok].mean():.2f} | {100 * np.percentile(norm[ok], 95):.2f} | " + " | ".join(cells) +
               f" | {int((~ok).sum())} |")
         if case == a.grid:
-            grid = (case, e, ok, n)
-    if a.grid and "grid" in locals():
-        case, e, ok, n = grid
-        f = frame(*read_glb_mesh(os.path.join(a.cases, case, "face.glb"))[:1],
-                  json.load(open(os.path.join(a.cases, case, "markers.json")))["markers"])
+            grid = (case, e, ok, frame(P, json.load(open(os.path.join(d, "markers.json")))["markers"]))
+    if grid:
+        case, e, ok, f = grid
         front = ok & (ref_n @ rf["fw"] > 0.3)
         print(f"\n{case}: mean error of front-facing Maskle vertices, S/100, as (up, lateral) components; "
               "rows: height above the mouth corners on the neutral head (S), columns: lateral (S, + = the face's left)")

@@ -430,21 +430,12 @@ py::array weights_array(const Rig& rig) {
   return a;
 }
 
-py::array fitted_maskle_array(const Rig& rig) {
-  const std::vector<glm::vec3>& q = rig.result.fitted_mask;
+// Points as a (N, 3) float64 array (a copy).
+py::array points_array(const std::vector<glm::vec3>& q) {
   py::array_t<double> a({q.size(), size_t(3)});
   auto m = a.mutable_unchecked<2>();
   for (size_t i = 0; i < q.size(); ++i)
     for (int c = 0; c < 3; ++c) m(ssize_t(i), c) = double(q[i][c]);
-  return a;
-}
-
-py::array joint_positions_array(const Rig& rig) {
-  const std::vector<glm::vec3>& q = rig.result.rig.joint_positions;
-  py::array_t<double> a({q.size(), size_t(3)});
-  auto m = a.mutable_unchecked<2>();
-  for (size_t j = 0; j < q.size(); ++j)
-    for (int c = 0; c < 3; ++c) m(ssize_t(j), c) = double(q[j][c]);
   return a;
 }
 
@@ -514,11 +505,13 @@ PYBIND11_MODULE(maskle, m) {
       .def_property_readonly(
           "joint_parents", [](const Rig& r) { return r.result.rig.joint_parents; },
           "Each joint's parent index into joint_names, -1 for the root; list of int.")
-      .def_property_readonly("joint_positions", &joint_positions_array,
-                             "The joints' positions, world space: numpy array (J, 3) float64.")
-      .def_property_readonly("fitted_maskle", &fitted_maskle_array,
-                             "The fitted Maskle's vertices, world space: numpy array (M, 3) float64 in the Maskle's "
-                             "own vertex order (what the weights were transferred from; the preview draws it).")
+      .def_property_readonly(
+          "joint_positions", [](const Rig& r) { return points_array(r.result.rig.joint_positions); },
+          "The joints' positions, world space: numpy array (J, 3) float64.")
+      .def_property_readonly(
+          "fitted_maskle", [](const Rig& r) { return points_array(r.result.fitted_mask); },
+          "The fitted Maskle's vertices, world space: numpy array (M, 3) float64 in the Maskle's "
+          "own vertex order (what the weights were transferred from; the preview draws it).")
       .def_property_readonly("weights", &weights_array,
                              "The skin weights: numpy array (V, J) float32 (read-only, no copy), rows in the face's "
                              "own vertex order, columns in joint_names order; each row holds the vertex's four "
